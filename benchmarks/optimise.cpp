@@ -54,7 +54,7 @@ int main(int argc, char** argv) {
     const design::DutyEvaluator ev(p, p.objective);
     for (const std::string& s : solvers) {
       design::SolverSpec spec;
-      spec.name = s;
+      spec.solver = design::SolverChoice::parse(s);
       spec.starts = file.solver.starts;
       spec.seed = file.solver.seed;
       // A planetary by integer teeth: the relaxation, then the nearest tooth pairs (as hmt optimise).
@@ -66,9 +66,9 @@ int main(int argc, char** argv) {
       } else {
         r = design::optimise(ev, p.space, spec);
       }
-      std::printf("%-36s %-18s %-16s %12.6g %8d %8d %9.3f\n", f.stem().string().c_str(), s.c_str(), r.status.c_str(),
+      std::printf("%-36s %-18s %-16s %12.6g %8d %8d %9.3f\n", f.stem().string().c_str(), s.c_str(), design::to_string(r.status),
                   r.eval.objective, r.evaluations, r.gradient_evaluations, r.wall_s);
-      if ((s == "ipopt" || s == "nlopt") && r.status != "success") ok = false;
+      if ((s == "ipopt" || s == "nlopt") && !r.is_success()) ok = false;
     }
     // Evaluation rate at the start design.
     const std::vector<double> x = p.space.start();

@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.hpp"
+#include "interrupt.hpp"
 #include "hmt/design/optimise.hpp"
 #include "hmt/io/design_problem.hpp"
 #include "hmt/io/gnuplot.hpp"
@@ -139,7 +140,7 @@ std::string plot_design(const OptimiseArgs& a, const design::DutyEvaluator& ev_b
   if (!front.empty()) {
     std::ofstream pd(prefix + "_pareto.csv");
     pd << "size_cm3,loss_kW,status\n";
-    for (const auto& q : front) pd << fmt::format("{:.6g},{:.6g},{}\n", q.size_cm3, q.loss_kW, q.status);
+    for (const auto& q : front) pd << fmt::format("{:.6g},{:.6g},{}\n", q.size_cm3, q.loss_kW, design::to_string(q.status));
     pd.close();
     gp << fmt::format("set terminal pngcairo size 700,500 font 'sans,11'\nset output '{0}_pareto.png'\nset datafile separator ','\n"
                       "set title 'Pareto front: duty loss against installed size' noenhanced\nset key off\n"
@@ -164,11 +165,17 @@ int run_optimise(const OptimiseArgs& a) {
   }
   const design::DesignProblem& p0 = file.problem;
   design::SolverSpec spec;
-  spec.name = a.solver.empty() ? file.solver.name : a.solver;
+  try {
+    spec.solver = design::SolverChoice::parse(a.solver.empty() ? file.solver.name : a.solver);
+  } catch (const OptionError& e) {
+    std::cerr << "hmt optimise: " << (a.solver.empty() ? a.problem + ": [solver] name: " : std::string("--solver: ")) << e.what() << "\n";
+    return kExitBadInput;
+  }
   spec.starts = a.starts > 0 ? a.starts : file.solver.starts;
   spec.seed = a.seed >= 0 ? unsigned(a.seed) : file.solver.seed;
   spec.max_evaluations = a.max_evaluations >= 0 ? a.max_evaluations : file.solver.max_evaluations;
   if (!a.quiet) spec.progress = [](const std::string& s) { std::cerr << "hmt optimise: " << s << "\n"; };
+  spec.cancel = interrupt_flag();
   // The base design is the machine as given (a planetary by teeth replaces its ratios).
   design::DesignProblem base_problem = p0;
   if (base_problem.space.planetary) {
@@ -181,6 +188,7 @@ int run_optimise(const OptimiseArgs& a) {
   const design::Evaluation base = ev_base.evaluate(x_base.data(), false);
   design::RunResult r;
   std::vector<design::ParetoPoint> front;
+  design::ParetoFront pareto;
   design::DesignProblem p = p0;  // the problem the optimum is reported in (teeth: the ratio fixed)
   std::optional<design::ToothResult> teeth;
   try {
@@ -192,7 +200,10 @@ int run_optimise(const OptimiseArgs& a) {
       const design::DutyEvaluator ev0(p0, p0.objective);
       r = design::optimise(ev0, p0.space, spec);
     }
-    if (p.pareto_points >= 3) front = design::pareto_front(p, spec, p.pareto_points);
+    if (p.pareto_points >= 3 && r.is_success()) {
+      pareto = design::pareto_front(p, spec, p.pareto_points);
+      front = pareto.points;
+    }
   } catch (const std::invalid_argument& e) {
     std::cerr << "hmt optimise: " << e.what() << "\n";
     return kExitBadInput;
@@ -200,16 +211,21 @@ int run_optimise(const OptimiseArgs& a) {
   const design::DutyEvaluator ev(p, p.objective);
   std::vector<std::string> pngs;
   std::string why;
-  if (a.plot) plot_design(a, ev_base, ev, x_base, r.status == "infeasible" || r.x.size() != std::size_t(p.space.n_free()) ? p.space.start() : r.x, front, pngs, why);
+  const bool failed = r.status == design::RunStatus::evaluation_error;
+  if (a.plot && !failed)
+    plot_design(a, ev_base, ev, x_base,
+                r.status == design::RunStatus::infeasible || r.x.size() != std::size_t(p.space.n_free()) ? p.space.start() : r.x,
+                front, pngs, why);
   if (!why.empty() && !a.quiet) std::cerr << "hmt optimise: " << why << "\n";
 
   const bool base_ok = base.solved && base.max_violation() <= design::kFeasibilityTolerance;
   nlohmann::json j;
   j["problem"] = a.problem;
   j["name"] = p.name;
-  j["status"] = r.status;
+  j["status"] = design::to_string(r.status);
   j["solver"] = r.solver;
   j["solver_status"] = r.solver_status;
+  if (failed) j["error"] = r.error;
   j["objective"] = r.eval.solved ? nlohmann::json(r.eval.objective) : nlohmann::json(nullptr);
   j["objective_kind"] = p.objective == design::Objective::loss ? "loss_kW" : p.objective == design::Objective::size ? "size_cm3" : "weighted";
   j["baseline_objective"] = base.solved ? nlohmann::json(base.objective) : nlohmann::json(nullptr);
@@ -217,7 +233,7 @@ int run_optimise(const OptimiseArgs& a) {
   j["loss_kW"] = number_or_null(r.eval.loss_kW);
   // The same design on the exact (unsmoothed) model.
   const design::DutyEvaluator exact(p, p.objective, std::nullopt, false);
-  const design::Evaluation ex = exact.evaluate(r.x.data(), false);
+  const design::Evaluation ex = failed ? design::Evaluation{} : exact.evaluate(r.x.data(), false);
   j["objective_exact_model"] = ex.solved ? nlohmann::json(ex.objective) : nlohmann::json(nullptr);
   j["size_cm3"] = number_or_null(r.eval.size_cm3);
   j["design"] = design_json(p, r.x);
@@ -229,9 +245,9 @@ int run_optimise(const OptimiseArgs& a) {
     nlohmann::json tried = nlohmann::json::array();
     for (const auto& c : teeth->tried)
       tried.push_back({{"sun_teeth", c.sun}, {"ring_teeth", c.ring}, {"ratio", double(c.ring) / c.sun},
-                       {"objective", number_or_null(c.objective)}, {"status", c.status}});
+                       {"objective", number_or_null(c.objective)}, {"status", design::to_string(c.status)}});
     j["teeth"] = {{"relaxed_ratio", teeth->relaxed_ratio}, {"relaxed_objective", number_or_null(teeth->relaxed_objective)},
-                  {"relaxed_status", teeth->relaxed_status}, {"tried", tried}};
+                  {"relaxed_status", design::to_string(teeth->relaxed_status)}, {"tried", tried}};
   }
   nlohmann::json free = nlohmann::json::array();
   for (int k : p.space.free) {
@@ -251,29 +267,60 @@ int run_optimise(const OptimiseArgs& a) {
   j["gradient_evaluations"] = r.gradient_evaluations;
   j["iterations"] = r.iterations;
   j["starts"] = spec.starts;
+  nlohmann::json runs = nlohmann::json::array();
+  for (const auto& sr : r.starts) {
+    nlohmann::json backend = nlohmann::json::array();
+    for (const auto& b : sr.backend) backend.push_back({{"solver", b.solver}, {"code", b.code}, {"name", b.name}});
+    runs.push_back({{"start", sr.start}, {"status", design::to_string(sr.status)}, {"message", sr.message},
+                    {"objective", number_or_null(sr.objective)}, {"max_violation", number_or_null(sr.max_violation)},
+                    {"backend", backend}});
+  }
+  j["runs"] = runs;
   j["seed"] = spec.seed;
   j["best_start"] = r.best_start;
   j["wall_s"] = r.wall_s;
-  j["points"] = points_json(ev, r.x);
+  j["points"] = failed ? nlohmann::json::array() : points_json(ev, r.x);
   j["baseline_points"] = points_json(ev_base, x_base);
   j["plots"] = pngs;
   if (!front.empty()) {
     nlohmann::json f = nlohmann::json::array();
-    for (const auto& q : front) f.push_back({{"size_cm3", q.size_cm3}, {"loss_kW", q.loss_kW}, {"status", q.status}, {"design", design_json(p, q.x)}});
+    for (const auto& q : front)
+      f.push_back({{"size_cm3", q.size_cm3}, {"loss_kW", q.loss_kW}, {"status", design::to_string(q.status)}, {"design", design_json(p, q.x)}});
     j["pareto"] = f;
+  }
+  if (p.pareto_points >= 3) {
+    j["pareto_status"] = r.is_success() ? design::to_string(pareto.status) : "not run: no optimum";
+    if (!pareto.error.empty()) j["pareto_error"] = pareto.error;
   }
   j["inputs"] = file.echo;
   const std::string json_path = io::output_prefix(a.out_dir, a.problem) + "_optimum.json";
-  std::ofstream(json_path) << j.dump(1) << "\n";
-
-  const int code = r.status == "success" ? 0 : r.status == "infeasible" ? kExitInfeasible : kExitFailure;
+  {
+    std::ofstream out(json_path);
+    out << j.dump(1) << "\n";
+    if (!out.good()) {
+      std::cerr << "hmt optimise: " << json_path << ": cannot write the file\n";
+      return kExitFailure;
+    }
+  }
+  if (failed) std::cerr << "hmt optimise: " << one_line(r.error) << "\n";
+  if (pareto.status == design::RunStatus::evaluation_error)
+    std::cerr << "hmt optimise: Pareto front: " << one_line(pareto.error) << "\n";
+  const bool interrupted = r.status == design::RunStatus::interrupted || pareto.status == design::RunStatus::interrupted;
+  const int code = interrupted                                                 ? kExitInterrupted
+                   : r.is_success() && pareto.status != design::RunStatus::evaluation_error ? 0
+                   : r.status == design::RunStatus::infeasible                 ? kExitInfeasible
+                                                                               : kExitFailure;
   if (a.format == "json") {
     std::cout << j.dump(1) << "\n";
     return code;
   }
   if (a.quiet && code == 0) return 0;
   std::cout << fmt::format("hmt optimise — {}\n{}\n\n", p.name.empty() ? a.problem : p.name, p.description);
-  std::cout << fmt::format("  status     {}   ({}; {})\n", r.status, r.solver, r.solver_status);
+  std::cout << fmt::format("  status     {}   ({}; {})\n", design::to_string(r.status), r.solver, r.solver_status);
+  if (failed) {
+    std::cout << "  error      " << one_line(r.error) << "\n";
+    return code;
+  }
   std::cout << fmt::format("  runs       {} start{}, best from start {}; {} evaluations + {} with gradients, {:.3f} s\n\n",
                            spec.starts, spec.starts > 1 ? "s" : "", r.best_start, r.evaluations, r.gradient_evaluations, r.wall_s);
   const char* what = p.objective == design::Objective::loss ? "duty-weighted loss [kW]"
@@ -306,7 +353,7 @@ int run_optimise(const OptimiseArgs& a) {
                              teeth->sun, teeth->ring, double(teeth->ring) / teeth->sun, teeth->relaxed_ratio, teeth->relaxed_objective);
     std::cout << "             tooth pairs tried (nearest the relaxed ratio):";
     for (const auto& c : teeth->tried)
-      std::cout << fmt::format(" {}/{} {}", c.sun, c.ring, std::isfinite(c.objective) ? fmt::format("{:.4f}", c.objective) : c.status);
+      std::cout << fmt::format(" {}/{} {}", c.sun, c.ring, std::isfinite(c.objective) ? fmt::format("{:.4f}", c.objective) : std::string(design::to_string(c.status)));
     std::cout << "\n";
   }
   const nlohmann::json& d = j["derived"];
@@ -351,9 +398,9 @@ std::function<int()> add_optimise(CLI::App& app) {
   s->add_option("problem", args->problem, "Design problem TOML")->required();
   s->add_option("--solver", args->solver, "ipopt, nlopt (global DIRECT-L, then SLSQP), or nlopt:ALGORITHM (e.g. GN_ISRES, LN_COBYLA, LD_SLSQP)");
   s->add_option("--starts", args->starts, "Number of starts (the problem's start, then uniform in the bounds)")->check(CLI::Range(1, 1000));
-  s->add_option("--seed", args->seed, "Seed of the extra starts and of stochastic algorithms")->check(CLI::NonNegativeNumber);
+  s->add_option("--seed", args->seed, "Seed of the extra starts and of stochastic algorithms")->check(CLI::Range(0LL, 4294967295LL));
   s->add_option("--max-evaluations", args->max_evaluations, "Evaluation budget (Ipopt: iterations); 0: the solver's default")
-      ->check(CLI::NonNegativeNumber);
+      ->check(CLI::Range(0, 100000000));
   s->add_option("--format", args->format, "text or json")->check(CLI::IsMember({"text", "json"}));
   s->add_option("--out-dir", args->out_dir, "Folder for the JSON and plots (created if missing)");
   s->add_flag("--no-plot{false}", args->plot, "Do not draw the gnuplot diagrams");

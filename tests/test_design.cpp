@@ -135,13 +135,13 @@ TEST_CASE("Each solver's optimum matches a brute-force grid of a two-variable pr
   for (const char* solver : {"ipopt", "nlopt", "nlopt:LN_COBYLA", "nlopt:LD_SLSQP", "nlopt:LD_MMA", "nlopt:LN_BOBYQA",
                              "nlopt:GN_ISRES"}) {
     SolverSpec spec;
-    spec.name = solver;
+    spec.solver = SolverChoice::parse(solver);
     spec.starts = 3;
     const RunResult r = optimise(ev, p.space, spec);
-    INFO(solver << ": " << r.status << " (" << r.solver_status << "), objective " << r.eval.objective << ", grid " << best
+    INFO(solver << ": " << to_string(r.status) << " (" << r.solver_status << "), objective " << r.eval.objective << ", grid " << best
                 << " ± " << resolution << " at " << x_best[0] << ", " << x_best[1] << "; solver at " << r.x[0] << ", " << r.x[1]);
     const bool global_budget = std::string(solver) == "nlopt:GN_ISRES";
-    CHECK((r.status == "success" || (global_budget && r.status == "max_evaluations")));
+    CHECK((r.status == RunStatus::success || (global_budget && r.status == RunStatus::max_evaluations)));
     REQUIRE(r.eval.solved);
     for (const auto& c : r.constraints) CHECK(c.g <= kFeasibilityTolerance);
     // Never worse than the grid by more than its resolution, and not better than the grid
@@ -157,10 +157,10 @@ TEST_CASE("An infeasible problem is diagnosed, never reported as an optimum", "[
   const DutyEvaluator ev(p, Objective::loss);
   for (const char* solver : {"ipopt", "nlopt"}) {
     SolverSpec spec;
-    spec.name = solver;
+    spec.solver = SolverChoice::parse(solver);
     const RunResult r = optimise(ev, p.space, spec);
-    INFO(solver << ": " << r.status);
-    CHECK(r.status == "infeasible");
+    INFO(solver << ": " << to_string(r.status));
+    CHECK(r.status == RunStatus::infeasible);
     REQUIRE_FALSE(r.diagnosis.empty());
     bool names_dp = false;
     for (const auto& d : r.diagnosis) names_dp = names_dp || d.rfind("dp[", 0) == 0;
@@ -171,9 +171,9 @@ TEST_CASE("An infeasible problem is diagnosed, never reported as an optimum", "[
 TEST_CASE("The Pareto front of loss against size is monotone", "[design][pareto]") {
   DesignProblem p = make_problem(true, {1, 3, 4});
   SolverSpec spec;
-  spec.name = "ipopt";
+  spec.solver = SolverChoice::parse("ipopt");
   spec.starts = 2;
-  const std::vector<ParetoPoint> front = pareto_front(p, spec, 5);
+  const std::vector<ParetoPoint> front = pareto_front(p, spec, 5).points;
   REQUIRE(front.size() >= 4);
   for (std::size_t i = 1; i < front.size(); ++i) {
     INFO("point " << i << ": size " << front[i].size_cm3 << ", loss " << front[i].loss_kW);
@@ -259,12 +259,12 @@ TEST_CASE("Integer tooth counts: the nearest-ratio search finds the exhaustive o
   p.space.vars[kPlanetaryRatio] = {"planetary_ratio", "", 2.0, 54.0 / 34, 80.0 / 20, 2.0, true};
   p.space.free.push_back(kPlanetaryRatio);
   SolverSpec spec;
-  spec.name = "ipopt";
+  spec.solver = SolverChoice::parse("ipopt");
   spec.starts = 2;
   const ToothResult near = optimise_teeth(p, spec, 6, false);
   const ToothResult all = optimise_teeth(p, spec, 0, true);
-  REQUIRE(near.best.status == "success");
-  REQUIRE(all.best.status == "success");
+  REQUIRE(near.best.status == RunStatus::success);
+  REQUIRE(all.best.status == RunStatus::success);
   INFO("nearest: " << near.sun << "/" << near.ring << " " << near.best.eval.objective << "; exhaustive (" << all.tried.size()
                    << " ratios): " << all.sun << "/" << all.ring << " " << all.best.eval.objective << "; relaxed "
                    << near.relaxed_ratio << " " << near.relaxed_objective);

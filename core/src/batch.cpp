@@ -75,24 +75,28 @@ int batch_threads(Index n, const BatchOptions& o) {
 }
 
 template <class Batch>
-void run_batch(const Transmission<double>& t, const Batch& in, PointTable& out, const BatchOptions& o) {
+bool run_batch(const Transmission<double>& t, const Batch& in, PointTable& out, const BatchOptions& o) {
+  o.validate();
   check(in);
   const Index n = in.omega_e.size();
   resize(out, n);
   const int threads = batch_threads(n, o);
-  with_kernel(t, o.solver, [&](const auto& k) {
-    parallel_for(std::size_t(n), threads, std::size_t(kLanes) * 64, [&](std::size_t b, std::size_t e) {
-      for (Index i = Index(b); i < Index(e); i += kLanes) {
-        const Index m = std::min<Index>(kLanes, Index(e) - i);
-        store_lanes(out, solve_lanes(k, in, i, m), i, m);
-      }
-    });
-    return 0;
+  return with_kernel(t, o.solver, [&](const auto& k) {
+    return parallel_for(
+        std::size_t(n), threads, std::size_t(kLanes) * 64,
+        [&](std::size_t b, std::size_t e) {
+          for (Index i = Index(b); i < Index(e); i += kLanes) {
+            const Index m = std::min<Index>(kLanes, Index(e) - i);
+            store_lanes(out, solve_lanes(k, in, i, m), i, m);
+          }
+        },
+        o.cancel);
   });
 }
 
 template <class Batch>
 void run_scalar(const Transmission<double>& t, const Batch& in, PointTable& out, const SolverOptions& o) {
+  o.validate();
   check(in);
   const Index n = in.omega_e.size();
   resize(out, n);
@@ -124,8 +128,9 @@ Transmission<Lanes> design_lanes(const Transmission<double>& base, const DesignB
 
 }  // namespace
 
-void evaluate_designs(const Transmission<double>& base, const DesignBatch& designs, const ForwardBatch& points,
+bool evaluate_designs(const Transmission<double>& base, const DesignBatch& designs, const ForwardBatch& points,
                       PointTable& out, const BatchOptions& o) {
+  o.validate();
   check(points);
   const Index n = points.omega_e.size();
   require_length(designs.k_p, n, "k_p");
@@ -135,16 +140,19 @@ void evaluate_designs(const Transmission<double>& base, const DesignBatch& desig
   require_length(designs.D_2, n, "D_2");
   resize(out, n);
   const int threads = batch_threads(n, o);
-  parallel_for(std::size_t(n), threads, std::size_t(kLanes) * 64, [&](std::size_t b, std::size_t e) {
-    for (Index i = Index(b); i < Index(e); i += kLanes) {
-      const Index m = std::min<Index>(kLanes, Index(e) - i);
-      const Transmission<Lanes> t = design_lanes(base, designs, i, m);
-      with_kernel(t, o.solver, [&](const auto& k) {
-        store_lanes(out, solve_lanes(k, points, i, m), i, m);
-        return 0;
-      });
-    }
-  });
+  return parallel_for(
+      std::size_t(n), threads, std::size_t(kLanes) * 64,
+      [&](std::size_t b, std::size_t e) {
+        for (Index i = Index(b); i < Index(e); i += kLanes) {
+          const Index m = std::min<Index>(kLanes, Index(e) - i);
+          const Transmission<Lanes> t = design_lanes(base, designs, i, m);
+          with_kernel(t, o.solver, [&](const auto& k) {
+            store_lanes(out, solve_lanes(k, points, i, m), i, m);
+            return 0;
+          });
+        }
+      },
+      o.cancel);
 }
 
 void resize(PointTable& table, Eigen::Index n) {
@@ -157,11 +165,17 @@ OperatingPoint<double> row(const PointTable& table, Eigen::Index i) {
   return op;
 }
 
-void evaluate(const Transmission<double>& t, const ForwardBatch& in, PointTable& out, const BatchOptions& o) {
-  run_batch(t, in, out, o);
+bool evaluate(const Transmission<double>& t, const ForwardBatch& in, PointTable& out, const BatchOptions& o) {
+  return run_batch(t, in, out, o);
 }
-void evaluate(const Transmission<double>& t, const InverseBatch& in, PointTable& out, const BatchOptions& o) {
-  run_batch(t, in, out, o);
+bool evaluate(const Transmission<double>& t, const InverseBatch& in, PointTable& out, const BatchOptions& o) {
+  return run_batch(t, in, out, o);
+}
+
+void BatchOptions::validate() const {
+  require_option(threads >= 0 && threads <= kMaxThreads, "BatchOptions.threads", threads, "must be 0 (all cores) to 1024");
+  require_option(min_per_thread >= 1, "BatchOptions.min_per_thread", double(min_per_thread), "must be at least 1");
+  solver.validate();
 }
 void evaluate_scalar(const Transmission<double>& t, const ForwardBatch& in, PointTable& out, const SolverOptions& o) {
   run_scalar(t, in, out, o);

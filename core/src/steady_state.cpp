@@ -1,6 +1,19 @@
 #include "hmt/steady_state.hpp"
 
+#include <cmath>
+
 namespace hmt {
+
+void SolverOptions::validate() const {
+  require_option(max_iterations >= 1 && max_iterations <= 1000, "SolverOptions.max_iterations", max_iterations,
+                 "must be 1 to 1000");
+  require_option(tolerance > 0 && tolerance <= 1e-3, "SolverOptions.tolerance", tolerance, "must be in (0, 0.001]");
+  require_in("SolverOptions.schedule_rounding", schedule_rounding, 0.0, 0.5);
+  require_option(std::isfinite(sign_smoothing.omega) && sign_smoothing.omega >= 0, "SolverOptions.sign_smoothing.omega",
+                 sign_smoothing.omega, "must be a finite width ≥ 0 [rad/s]");
+  require_option(std::isfinite(sign_smoothing.dp) && sign_smoothing.dp >= 0, "SolverOptions.sign_smoothing.dp",
+                 sign_smoothing.dp, "must be a finite width ≥ 0 [Pa]");
+}
 
 std::string status_text(int code) {
   if (code == status::ok) return "ok";

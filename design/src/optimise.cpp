@@ -12,12 +12,20 @@
 #include <fmt/format.h>
 #include <nlopt.hpp>
 
+#include "hmt/options.hpp"
+
 namespace hmt::design {
 namespace {
 
 using Clock = std::chrono::steady_clock;
 
-// The evaluator in z-space, counting calls and remembering the best feasible point.
+// Thrown inside this file to unwind to the nearest solver callback (or to optimise())
+// once the evaluator has thrown or the run was cancelled; never leaves this file.
+struct Stop {};
+
+// The evaluator in z-space, counting calls and remembering the best feasible point. After
+// the evaluator throws (or the run is cancelled) it is never called again: every further
+// eval() throws Stop.
 class Scaled {
  public:
   Scaled(const Evaluator& ev, const DesignSpace& s, const SolverSpec& spec) : ev_(ev), s_(s), spec_(spec), t0_(Clock::now()) {}
@@ -25,10 +33,24 @@ class Scaled {
   int m() const { return int(ev_.constraints().size()); }
   std::vector<double> x_of(const double* z) const { return s_.from_unit(std::vector<double>(z, z + n())); }
   double range(int i) const { const Variable& v = s_.vars[s_.free[i]]; return v.upper - v.lower; }
+  bool stopped() const { return bool(error) || interrupted; }
 
   Evaluation eval(const double* z, bool derivatives) {
+    if (stopped()) throw Stop{};
+    if (spec_.cancel && spec_.cancel->load(std::memory_order_relaxed)) {
+      interrupted = true;
+      throw Stop{};
+    }
     const std::vector<double> x = x_of(z);
-    Evaluation e = ev_.evaluate(x.data(), derivatives);
+    Evaluation e;
+    try {
+      e = ev_.evaluate(x.data(), derivatives);
+    } catch (...) {
+      error = std::current_exception();
+      error_message = fmt::format("the evaluator threw at evaluation {}{}: {}", evaluations + gradient_evaluations + 1,
+                                  derivatives ? " (with gradients)" : "", message_of(error));
+      throw Stop{};
+    }
     ++(derivatives ? gradient_evaluations : evaluations);
     if (derivatives && e.solved) {
       // d/dz = d/dx · (upper − lower)
@@ -49,9 +71,36 @@ class Scaled {
     return e;
   }
 
+  // Inside a catch block of a solver callback: keep the exception unless it is our Stop
+  // (whose cause is already stored).
+  void capture() {
+    try {
+      throw;
+    } catch (const Stop&) {
+    } catch (...) {
+      if (!error) {
+        error = std::current_exception();
+        error_message = "a solver callback threw: " + message_of(error);
+      }
+    }
+  }
+
+  static std::string message_of(const std::exception_ptr& p) {
+    try {
+      std::rethrow_exception(p);
+    } catch (const std::exception& e) {
+      return e.what();
+    } catch (...) {
+      return "an exception not derived from std::exception";
+    }
+  }
+
   int evaluations = 0, gradient_evaluations = 0;
   double best_f = std::numeric_limits<double>::infinity();
   std::vector<double> best_z;
+  std::exception_ptr error;
+  std::string error_message;
+  bool interrupted = false;
 
  private:
   const Evaluator& ev_;
@@ -66,6 +115,7 @@ struct Attempt {
   bool max_evaluations = false;
   std::string message;
   int iterations = 0;
+  std::vector<BackendStatus> backend;  // every solver call, in order
 };
 
 // ---------------- Ipopt ----------------
@@ -91,20 +141,28 @@ class DesignNlp final : public Ipopt::TNLP {
     std::copy(z0_.begin(), z0_.begin() + n, x);
     return true;
   }
+  // Every callback that evaluates catches everything (exceptions never cross into Ipopt):
+  // the cause is kept by Scaled and the callback fails; intermediate_callback then stops Ipopt.
   bool eval_f(Ipopt::Index, const Ipopt::Number* x, bool new_x, Ipopt::Number& v) override {
-    if (!value_at(x, new_x)) return false;
-    v = e_.objective;
-    return true;
+    return guarded([&] {
+      if (!value_at(x, new_x)) return false;
+      v = e_.objective;
+      return true;
+    });
   }
   bool eval_grad_f(Ipopt::Index n, const Ipopt::Number* x, bool new_x, Ipopt::Number* g) override {
-    if (!gradient_at(x, new_x)) return false;
-    std::copy(de_.d_objective.begin(), de_.d_objective.begin() + n, g);
-    return true;
+    return guarded([&] {
+      if (!gradient_at(x, new_x)) return false;
+      std::copy(de_.d_objective.begin(), de_.d_objective.begin() + n, g);
+      return true;
+    });
   }
   bool eval_g(Ipopt::Index, const Ipopt::Number* x, bool new_x, Ipopt::Index m, Ipopt::Number* g) override {
-    if (!value_at(x, new_x)) return false;
-    std::copy(e_.g.begin(), e_.g.begin() + m, g);
-    return true;
+    return guarded([&] {
+      if (!value_at(x, new_x)) return false;
+      std::copy(e_.g.begin(), e_.g.begin() + m, g);
+      return true;
+    });
   }
   bool eval_jac_g(Ipopt::Index n, const Ipopt::Number* x, bool new_x, Ipopt::Index m, Ipopt::Index, Ipopt::Index* row,
                   Ipopt::Index* col, Ipopt::Number* v) override {
@@ -113,25 +171,36 @@ class DesignNlp final : public Ipopt::TNLP {
         for (int i = 0; i < n; ++i, ++k) { row[k] = j; col[k] = i; }
       return true;
     }
-    if (!gradient_at(x, new_x)) return false;
-    std::copy(de_.d_g.begin(), de_.d_g.end(), v);
-    return true;
+    return guarded([&] {
+      if (!gradient_at(x, new_x)) return false;
+      std::copy(de_.d_g.begin(), de_.d_g.end(), v);
+      return true;
+    });
   }
   bool intermediate_callback(Ipopt::AlgorithmMode, Ipopt::Index iter, Ipopt::Number, Ipopt::Number, Ipopt::Number,
                              Ipopt::Number, Ipopt::Number, Ipopt::Number, Ipopt::Number, Ipopt::Number, Ipopt::Index,
                              const Ipopt::IpoptData*, Ipopt::IpoptCalculatedQuantities*) override {
     iterations = iter;
-    return true;
+    return !f_.stopped();  // false: User_Requested_Stop
   }
   void finalize_solution(Ipopt::SolverReturn, Ipopt::Index n, const Ipopt::Number* x, const Ipopt::Number*,
                          const Ipopt::Number*, Ipopt::Index, const Ipopt::Number*, const Ipopt::Number*, Ipopt::Number,
                          const Ipopt::IpoptData*, Ipopt::IpoptCalculatedQuantities*) override {
-    z_.assign(x, x + n);
+    if (x) z_.assign(x, x + n);
   }
   const std::vector<double>& z() const { return z_; }
   int iterations = 0;
 
  private:
+  template <class F> bool guarded(F&& f) {
+    if (f_.stopped()) return false;
+    try {
+      return f();
+    } catch (...) {
+      f_.capture();
+      return false;
+    }
+  }
   bool same(const Ipopt::Number* x, const std::vector<double>& at) const {
     return !at.empty() && std::equal(at.begin(), at.end(), x);
   }
@@ -154,6 +223,31 @@ class DesignNlp final : public Ipopt::TNLP {
   Evaluation e_, de_;
 };
 
+std::string ipopt_status_name(Ipopt::ApplicationReturnStatus st) {
+  switch (st) {
+    case Ipopt::Solve_Succeeded: return "Solve_Succeeded";
+    case Ipopt::Solved_To_Acceptable_Level: return "Solved_To_Acceptable_Level";
+    case Ipopt::Infeasible_Problem_Detected: return "Infeasible_Problem_Detected";
+    case Ipopt::Search_Direction_Becomes_Too_Small: return "Search_Direction_Becomes_Too_Small";
+    case Ipopt::Diverging_Iterates: return "Diverging_Iterates";
+    case Ipopt::User_Requested_Stop: return "User_Requested_Stop";
+    case Ipopt::Feasible_Point_Found: return "Feasible_Point_Found";
+    case Ipopt::Maximum_Iterations_Exceeded: return "Maximum_Iterations_Exceeded";
+    case Ipopt::Restoration_Failed: return "Restoration_Failed";
+    case Ipopt::Error_In_Step_Computation: return "Error_In_Step_Computation";
+    case Ipopt::Maximum_CpuTime_Exceeded: return "Maximum_CpuTime_Exceeded";
+    case Ipopt::Not_Enough_Degrees_Of_Freedom: return "Not_Enough_Degrees_Of_Freedom";
+    case Ipopt::Invalid_Problem_Definition: return "Invalid_Problem_Definition";
+    case Ipopt::Invalid_Option: return "Invalid_Option";
+    case Ipopt::Invalid_Number_Detected: return "Invalid_Number_Detected";
+    case Ipopt::Unrecoverable_Exception: return "Unrecoverable_Exception";
+    case Ipopt::NonIpopt_Exception_Thrown: return "NonIpopt_Exception_Thrown";
+    case Ipopt::Insufficient_Memory: return "Insufficient_Memory";
+    case Ipopt::Internal_Error: return "Internal_Error";
+  }
+  return fmt::format("Ipopt status {}", int(st));
+}
+
 Attempt run_ipopt(Scaled& f, const std::vector<double>& z0, const SolverSpec& spec) {
   Ipopt::SmartPtr<DesignNlp> nlp = new DesignNlp(f, z0);
   Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
@@ -175,18 +269,10 @@ Attempt run_ipopt(Scaled& f, const std::vector<double>& z0, const SolverSpec& sp
   const Ipopt::ApplicationReturnStatus st = app->OptimizeTNLP(nlp);
   a.z = nlp->z();
   a.iterations = nlp->iterations;
-  a.converged = st == Ipopt::Solve_Succeeded || st == Ipopt::Solved_To_Acceptable_Level;
+  a.converged = !f.stopped() && (st == Ipopt::Solve_Succeeded || st == Ipopt::Solved_To_Acceptable_Level);
   a.max_evaluations = st == Ipopt::Maximum_Iterations_Exceeded;
-  switch (st) {
-    case Ipopt::Solve_Succeeded: a.message = "Solve_Succeeded"; break;
-    case Ipopt::Solved_To_Acceptable_Level: a.message = "Solved_To_Acceptable_Level"; break;
-    case Ipopt::Infeasible_Problem_Detected: a.message = "Infeasible_Problem_Detected"; break;
-    case Ipopt::Maximum_Iterations_Exceeded: a.message = "Maximum_Iterations_Exceeded"; break;
-    case Ipopt::Restoration_Failed: a.message = "Restoration_Failed"; break;
-    case Ipopt::Error_In_Step_Computation: a.message = "Error_In_Step_Computation"; break;
-    case Ipopt::Invalid_Number_Detected: a.message = "Invalid_Number_Detected"; break;
-    default: a.message = fmt::format("Ipopt status {}", int(st));
-  }
+  a.message = ipopt_status_name(st);
+  a.backend.push_back({"ipopt", int(st), a.message});
   return a;
 }
 
@@ -203,6 +289,7 @@ bool takes_constraints(nlopt::algorithm a) {
 
 struct NloptContext {
   Scaled* f;
+  nlopt::opt* opt;  // to force a stop from a callback
   bool penalty;
   double penalty_weight;
   double fail_value;
@@ -210,42 +297,60 @@ struct NloptContext {
   std::vector<double> last_z;
 };
 
+// NLopt callbacks: everything is caught here (exceptions never cross into NLopt's C code);
+// the cause is kept by Scaled, NLopt is stopped at once with force_stop (which reaches the
+// subsidiary optimiser of AUGLAG and MLSL), and nothing is evaluated again.
 double nlopt_objective(unsigned n, const double* z, double* grad, void* data) {
   auto* c = static_cast<NloptContext*>(data);
-  Evaluation e = c->f->eval(z, grad != nullptr);
-  c->last = e;
-  c->last_z.assign(z, z + n);
-  if (!e.solved) {
+  try {
+    Evaluation e = c->f->eval(z, grad != nullptr);
+    c->last = e;
+    c->last_z.assign(z, z + n);
+    if (!e.solved) {
+      if (grad) std::fill(grad, grad + n, 0.0);
+      return c->fail_value;
+    }
+    double v = e.objective;
+    if (grad) std::copy(e.d_objective.begin(), e.d_objective.end(), grad);
+    if (c->penalty)
+      for (std::size_t j = 0; j < e.g.size(); ++j)
+        if (e.g[j] > 0) {
+          v += c->penalty_weight * e.g[j] * e.g[j];
+          if (grad)
+            for (unsigned i = 0; i < n; ++i) grad[i] += 2 * c->penalty_weight * e.g[j] * e.d_g[j * n + i];
+        }
+    return v;
+  } catch (...) {
+    c->f->capture();
+    c->opt->force_stop();
     if (grad) std::fill(grad, grad + n, 0.0);
-    return c->fail_value;
+    return HUGE_VAL;
   }
-  double v = e.objective;
-  if (grad) std::copy(e.d_objective.begin(), e.d_objective.end(), grad);
-  if (c->penalty)
-    for (std::size_t j = 0; j < e.g.size(); ++j)
-      if (e.g[j] > 0) {
-        v += c->penalty_weight * e.g[j] * e.g[j];
-        if (grad)
-          for (unsigned i = 0; i < n; ++i) grad[i] += 2 * c->penalty_weight * e.g[j] * e.d_g[j * n + i];
-      }
-  return v;
 }
 
 void nlopt_constraints(unsigned m, double* result, unsigned n, const double* z, double* grad, void* data) {
   auto* c = static_cast<NloptContext*>(data);
-  const bool same = c->last_z.size() == n && std::equal(c->last_z.begin(), c->last_z.end(), z) &&
-                    (!grad || !c->last.d_g.empty() || !c->last.solved);
-  const Evaluation e = same ? c->last : c->f->eval(z, grad != nullptr);
-  for (unsigned j = 0; j < m; ++j) {
-    result[j] = e.solved ? e.g[j] : 1.0;
-    if (grad)
-      for (unsigned i = 0; i < n; ++i) grad[j * n + i] = e.solved ? e.d_g[j * n + i] : 0.0;
+  try {
+    const bool same = c->last_z.size() == n && std::equal(c->last_z.begin(), c->last_z.end(), z) &&
+                      (!grad || !c->last.d_g.empty() || !c->last.solved);
+    const Evaluation e = same ? c->last : c->f->eval(z, grad != nullptr);
+    for (unsigned j = 0; j < m; ++j) {
+      result[j] = e.solved ? e.g[j] : 1.0;
+      if (grad)
+        for (unsigned i = 0; i < n; ++i) grad[j * n + i] = e.solved ? e.d_g[j * n + i] : 0.0;
+    }
+  } catch (...) {
+    c->f->capture();
+    c->opt->force_stop();
+    std::fill(result, result + m, 1.0);
+    if (grad) std::fill(grad, grad + std::size_t(m) * n, 0.0);
   }
 }
 
 nlopt::algorithm algorithm_named(const std::string& name) {
   const int a = nlopt_algorithm_from_string(name.c_str());
-  if (a < 0) throw std::invalid_argument("--solver nlopt:" + name + ": not an NLopt algorithm (e.g. GN_ISRES, LN_COBYLA, LD_SLSQP)");
+  if (a < 0)
+    throw OptionError("solver = " + quoted("nlopt:" + name) + ": not an NLopt algorithm (e.g. GN_ISRES, LN_COBYLA, LD_SLSQP)");
   return nlopt::algorithm(a);
 }
 
@@ -257,9 +362,9 @@ Attempt run_nlopt_one(Scaled& f, const std::string& name, const std::vector<doub
   const unsigned n = unsigned(f.n()), m = unsigned(f.m());
   const nlopt::algorithm alg = algorithm_named(name);
   const bool global = is_global(name), constraints = takes_constraints(alg);
-  NloptContext ctx{&f, !constraints && global, 1e3 * std::max(1.0, f_scale), 1e3 * std::max(1.0, f_scale) + 1e6, {}, {}};
   nlopt::opt inner;
   nlopt::opt opt;
+  NloptContext ctx{&f, &opt, !constraints && global, 1e3 * std::max(1.0, f_scale), 1e3 * std::max(1.0, f_scale) + 1e6, {}, {}};
   if (!constraints && !global) {
     // A local algorithm without constraints runs inside the augmented Lagrangian.
     opt = nlopt::opt(uses_gradient(name) ? nlopt::LD_AUGLAG : nlopt::LN_AUGLAG, n);
@@ -287,21 +392,19 @@ Attempt run_nlopt_one(Scaled& f, const std::string& name, const std::vector<doub
   Attempt a;
   std::vector<double> z = z0;
   double fv = 0;
-  nlopt::result r = nlopt::FAILURE;
   try {
-    r = opt.optimize(z, fv);
-    a.message = fmt::format("nlopt {} result {}", name, int(r));
-  } catch (const nlopt::roundoff_limited&) {
-    r = nlopt::XTOL_REACHED;
-    a.message = "nlopt " + name + ": roundoff limited";
-  } catch (const std::exception& e) {
-    a.message = "nlopt " + name + ": " + e.what();
+    opt.optimize(z, fv);
+  } catch (const std::exception&) {
+    // NLopt throws for its failure codes (roundoff_limited, forced_stop, …): the code is kept below.
   }
+  const nlopt::result r = opt.last_optimize_result();
+  const char* word = nlopt_result_to_string(nlopt_result(r));
   a.z = z;
-  a.converged = r == nlopt::SUCCESS || r == nlopt::STOPVAL_REACHED || r == nlopt::FTOL_REACHED || r == nlopt::XTOL_REACHED;
+  a.converged = !f.stopped() && (r == nlopt::SUCCESS || r == nlopt::STOPVAL_REACHED || r == nlopt::FTOL_REACHED ||
+                                 r == nlopt::XTOL_REACHED || r == nlopt::ROUNDOFF_LIMITED);
   a.max_evaluations = r == nlopt::MAXEVAL_REACHED || r == nlopt::MAXTIME_REACHED;
-  const char* words[] = {"", "SUCCESS", "STOPVAL_REACHED", "FTOL_REACHED", "XTOL_REACHED", "MAXEVAL_REACHED", "MAXTIME_REACHED"};
-  if (int(r) >= 1 && int(r) <= 6 && a.message.find("roundoff") == std::string::npos) a.message = name + ": " + words[int(r)];
+  a.message = fmt::format("{}: {}", name, word ? word : "?");
+  a.backend.push_back({"nlopt:" + name, int(r), fmt::format("NLOPT_{}", word ? word : "?")});
   return a;
 }
 
@@ -314,13 +417,15 @@ Attempt polish(Scaled& f, const std::vector<double>& z, const SolverSpec& spec_i
   SolverSpec spec = spec_in;
   spec.tolerance = std::max(spec.tolerance, 1e-7);
   Attempt a = run_nlopt_one(f, "LN_COBYLA", z, spec, f_scale, 4000);
-  for (int k = 0; k < 3; ++k) {
+  for (int k = 0; k < 3 && !f.stopped(); ++k) {
     const Evaluation before = f.eval(a.z.data(), false);
     Attempt b = run_nlopt_one(f, "LN_COBYLA", a.z, spec, f_scale, 4000);
+    a.backend.insert(a.backend.end(), b.backend.begin(), b.backend.end());
     const Evaluation after = f.eval(b.z.data(), false);
     const bool improved = after.solved && after.max_violation() <= kFeasibilityTolerance &&
                           (!before.solved || after.objective < before.objective - 1e-9 * std::max(1.0, std::abs(before.objective)));
     if (!improved) break;
+    b.backend = a.backend;
     a = b;
   }
   return a;
@@ -337,17 +442,63 @@ std::vector<ConstraintResult> constraint_report(const Evaluator& ev, const Evalu
   return out;
 }
 
+namespace {
+constexpr EnumNames<RunStatus> kRunStatusNames[] = {
+    {RunStatus::success, "success"},
+    {RunStatus::infeasible, "infeasible"},
+    {RunStatus::max_evaluations, "max_evaluations"},
+    {RunStatus::solver_failure, "solver_failure"},
+    {RunStatus::evaluation_error, "evaluation_error"},
+    {RunStatus::interrupted, "interrupted"}};
+
+// The status of one attempt at its end point.
+RunStatus status_of(const Attempt& a, const Evaluation& e) {
+  if (!e.solved || e.max_violation() > kFeasibilityTolerance) return RunStatus::infeasible;
+  if (a.converged) return RunStatus::success;
+  return a.max_evaluations ? RunStatus::max_evaluations : RunStatus::solver_failure;
+}
+}  // namespace
+
+const char* to_string(RunStatus s) { return enum_name(s, kRunStatusNames); }
+
+SolverChoice SolverChoice::parse(std::string_view name) {
+  if (name == "ipopt") return {SolverKind::ipopt, ""};
+  if (name == "nlopt") return {SolverKind::nlopt, ""};
+  if (name.substr(0, 6) == "nlopt:") {
+    SolverChoice c{SolverKind::nlopt_algorithm, std::string(name.substr(6))};
+    (void)algorithm_named(c.algorithm);
+    return c;
+  }
+  throw OptionError("solver = " + quoted(name) + ": one of \"ipopt\", \"nlopt\", \"nlopt:ALGORITHM\"");
+}
+
+std::string SolverChoice::name() const {
+  switch (kind) {
+    case SolverKind::ipopt: return "ipopt";
+    case SolverKind::nlopt: return "nlopt";
+    case SolverKind::nlopt_algorithm: return "nlopt:" + algorithm;
+  }
+  return "?";
+}
+
+void SolverSpec::validate() const {
+  if (solver.kind == SolverKind::nlopt_algorithm) (void)algorithm_named(solver.algorithm);
+  require_option(starts >= 1 && starts <= 1000, "SolverSpec.starts", starts, "must be 1 to 1000");
+  require_option(max_evaluations >= 0 && max_evaluations <= 100'000'000, "SolverSpec.max_evaluations", max_evaluations,
+                 "must be 0 (the solver's default) to 100000000");
+  require_option(tolerance > 0 && tolerance <= 1e-2, "SolverSpec.tolerance", tolerance, "must be in (0, 0.01]");
+}
+
 RunResult optimise(const Evaluator& ev, const DesignSpace& space, const SolverSpec& spec) {
+  spec.validate();
   const auto t0 = Clock::now();
   RunResult res;
-  std::string solver = spec.name, algorithm;
-  if (solver.rfind("nlopt:", 0) == 0) {
-    algorithm = solver.substr(6);
-    (void)algorithm_named(algorithm);
-  } else if (solver != "nlopt" && solver != "ipopt") {
-    throw std::invalid_argument("--solver " + solver + ": one of ipopt, nlopt, nlopt:ALGORITHM");
-  }
+  const SolverKind kind = spec.solver.kind;
+  const std::string& algorithm = spec.solver.algorithm;
   if (space.n_free() == 0) throw std::invalid_argument("the design has no free variable");
+  if (!spec.start.empty() && int(spec.start.size()) != space.n_free())
+    throw std::invalid_argument(fmt::format("SolverSpec.start has {} values for {} free variables", spec.start.size(), space.n_free()));
+  res.solver = kind == SolverKind::ipopt ? "ipopt" : kind == SolverKind::nlopt ? "nlopt:GN_DIRECT_L+LD_SLSQP" : "nlopt:" + algorithm;
   Scaled f(ev, space, spec);
   // Starts: the problem's start, then uniform in the box.
   std::vector<std::vector<double>> starts{space.to_unit(spec.start.empty() ? space.start() : spec.start)};
@@ -360,8 +511,6 @@ RunResult optimise(const Evaluator& ev, const DesignSpace& space, const SolverSp
     starts.push_back(z);
   }
   nlopt::srand(spec.seed);
-  const Evaluation e0 = f.eval(starts[0].data(), false);
-  const double f_scale = e0.solved ? std::abs(e0.objective) : 1.0;
 
   struct Best {
     double f = std::numeric_limits<double>::infinity();
@@ -370,112 +519,164 @@ RunResult optimise(const Evaluator& ev, const DesignSpace& space, const SolverSp
     int start = -1;
   } best;
   std::vector<std::string> messages;
-  for (std::size_t k = 0; k < starts.size(); ++k) {
-    if (spec.progress && starts.size() > 1 && std::chrono::duration<double>(Clock::now() - t0).count() > 1.0)
-      spec.progress(fmt::format("start {}/{}", k + 1, starts.size()));
-    Attempt a;
-    if (solver == "ipopt") {
-      a = run_ipopt(f, starts[k], spec);
-      res.solver = "ipopt";
-      if (!a.converged) {
-        // Ipopt stops short of an optimum on a kink (Restoration_Failed and the like): a
-        // derivative-free polish from its point decides, and is named in the status.
-        const Evaluation e = f.eval(a.z.data(), false);
-        if (e.solved && e.max_violation() <= 1e-3) {
-          const Attempt p = polish(f, a.z, spec, f_scale);
-          const Evaluation ep = f.eval(p.z.data(), false);
-          if (ep.solved && ep.max_violation() <= kFeasibilityTolerance && p.converged) {
-            a.z = p.z;
-            a.converged = true;
-            a.message += "; polished by " + p.message;
+  try {
+    const Evaluation e0 = f.eval(starts[0].data(), false);
+    const double f_scale = e0.solved ? std::abs(e0.objective) : 1.0;
+    for (std::size_t k = 0; k < starts.size(); ++k) {
+      if (spec.progress && starts.size() > 1 && std::chrono::duration<double>(Clock::now() - t0).count() > 1.0)
+        spec.progress(fmt::format("start {}/{}", k + 1, starts.size()));
+      Attempt a;
+      StartResult sr;
+      sr.start = int(k);
+      if (kind == SolverKind::ipopt) {
+        a = run_ipopt(f, starts[k], spec);
+        if (!a.converged && !f.stopped()) {
+          // Ipopt stops short of an optimum on a kink (Restoration_Failed and the like): a
+          // derivative-free polish from its point decides, and is named in the status.
+          const Evaluation e = f.eval(a.z.data(), false);
+          if (e.solved && e.max_violation() <= 1e-3) {
+            const Attempt p = polish(f, a.z, spec, f_scale);
+            a.backend.insert(a.backend.end(), p.backend.begin(), p.backend.end());
+            const Evaluation ep = f.eval(p.z.data(), false);
+            if (ep.solved && ep.max_violation() <= kFeasibilityTolerance && p.converged) {
+              a.z = p.z;
+              a.converged = true;
+              a.message += "; polished by " + p.message;
+            }
           }
         }
+      } else if (kind == SolverKind::nlopt) {
+        // DIRECT-L is deterministic and ignores the start: one global search, polished from
+        // the best feasible point it saw; further starts are polished from where they are.
+        std::vector<double> from = starts[k];
+        std::string global_message;
+        std::vector<BackendStatus> global_backend;
+        if (k == 0) {
+          const Attempt g = run_nlopt_one(f, "GN_DIRECT_L", starts[k], spec, f_scale,
+                                          spec.max_evaluations > 0 ? spec.max_evaluations : 300 * space.n_free());
+          from = f.best_z.empty() ? g.z : f.best_z;
+          global_message = g.message + "; ";
+          global_backend = g.backend;
+        }
+        // Polish with SLSQP on the exact gradients; where it fails (a kink), with COBYLA.
+        if (!f.stopped()) {
+          a = run_nlopt_one(f, "LD_SLSQP", from, spec, f_scale, 2000);
+          const Evaluation es = f.eval(a.z.data(), false);
+          if (!a.converged || !es.solved || es.max_violation() > kFeasibilityTolerance) {
+            const Attempt c = polish(f, es.solved ? a.z : from, spec, f_scale);
+            a.message += "; " + c.message;
+            a.z = c.z;
+            a.converged = c.converged;
+            a.max_evaluations = c.max_evaluations;
+            a.backend.insert(a.backend.end(), c.backend.begin(), c.backend.end());
+          }
+        }
+        a.message = global_message + a.message;
+        a.backend.insert(a.backend.begin(), global_backend.begin(), global_backend.end());
+      } else {
+        a = run_nlopt_one(f, algorithm, starts[k], spec, f_scale,
+                          spec.max_evaluations > 0 ? spec.max_evaluations : (is_global(algorithm) ? 4000 : 3000));
       }
-    } else if (solver == "nlopt") {
-      // DIRECT-L is deterministic and ignores the start: one global search, polished from
-      // the best feasible point it saw; further starts are polished from where they are.
-      std::vector<double> from = starts[k];
-      std::string global_message;
-      if (k == 0) {
-        const Attempt g = run_nlopt_one(f, "GN_DIRECT_L", starts[k], spec, f_scale,
-                                        spec.max_evaluations > 0 ? spec.max_evaluations : 300 * space.n_free());
-        from = f.best_z.empty() ? g.z : f.best_z;
-        global_message = g.message + "; ";
+      res.iterations += a.iterations;
+      sr.message = a.message;
+      sr.backend = a.backend;
+      sr.x = space.from_unit(a.z);
+      if (f.stopped()) {
+        sr.status = f.error ? RunStatus::evaluation_error : RunStatus::interrupted;
+        sr.objective = sr.max_violation = std::numeric_limits<double>::quiet_NaN();
+        res.starts.push_back(sr);
+        messages.push_back(a.message);
+        break;
       }
-      // Polish with SLSQP on the exact gradients; where it fails (a kink), with COBYLA.
-      a = run_nlopt_one(f, "LD_SLSQP", from, spec, f_scale, 2000);
-      const Evaluation es = f.eval(a.z.data(), false);
-      if (!a.converged || !es.solved || es.max_violation() > kFeasibilityTolerance) {
-        const Attempt c = polish(f, es.solved ? a.z : from, spec, f_scale);
-        a.message += "; " + c.message;
-        a.z = c.z;
-        a.converged = c.converged;
-        a.max_evaluations = c.max_evaluations;
+      const Evaluation e = f.eval(a.z.data(), false);
+      const double viol = e.solved ? e.max_violation() : std::numeric_limits<double>::infinity();
+      sr.status = status_of(a, e);
+      sr.objective = e.solved ? e.objective : std::numeric_limits<double>::quiet_NaN();
+      sr.max_violation = e.solved ? viol : std::numeric_limits<double>::quiet_NaN();
+      res.starts.push_back(sr);
+      const bool feasible = viol <= kFeasibilityTolerance;
+      messages.push_back(a.message);
+      const bool better = feasible ? (best.violation > kFeasibilityTolerance || e.objective < best.f)
+                                   : (best.violation > kFeasibilityTolerance && viol < best.violation);
+      if (better) {
+        best.f = e.solved ? e.objective : best.f;
+        best.violation = viol;
+        best.a = a;
+        best.start = int(k);
       }
-      a.message = global_message + a.message;
-      res.solver = "nlopt:GN_DIRECT_L+LD_SLSQP";
-    } else {
-      a = run_nlopt_one(f, algorithm, starts[k], spec, f_scale,
-                        spec.max_evaluations > 0 ? spec.max_evaluations : (is_global(algorithm) ? 4000 : 3000));
-      res.solver = "nlopt:" + algorithm;
     }
-    res.iterations += a.iterations;
-    const Evaluation e = f.eval(a.z.data(), false);
-    const double viol = e.solved ? e.max_violation() : std::numeric_limits<double>::infinity();
-    const bool feasible = viol <= kFeasibilityTolerance;
-    messages.push_back(a.message);
-    const bool better = feasible ? (best.violation > kFeasibilityTolerance || e.objective < best.f) : (best.violation > kFeasibilityTolerance && viol < best.violation);
-    if (better) {
-      best.f = e.solved ? e.objective : best.f;
-      best.violation = viol;
-      best.a = a;
-      best.start = int(k);
+  } catch (const Stop&) {
+    // The evaluator threw (or the run was cancelled) outside a solver call: as inside one.
+  }
+  res.evaluations = f.evaluations;
+  res.gradient_evaluations = f.gradient_evaluations;
+  res.best_start = std::max(0, best.start);
+  res.solver_status = best.start >= 0 ? messages[std::size_t(best.start)] : (messages.empty() ? "" : messages.back());
+  if (f.error) {
+    // No answer, and the evaluator is not called again: the start it stopped is the result.
+    res.status = RunStatus::evaluation_error;
+    res.error = f.error_message;
+    res.exception = f.error;
+    res.x = space.from_unit(starts[0]);
+    if (!res.starts.empty() && !res.starts.back().x.empty()) res.x = res.starts.back().x;
+    if (res.starts.empty() || res.starts.back().status != RunStatus::evaluation_error) {
+      StartResult sr;
+      sr.start = int(res.starts.size());
+      sr.status = RunStatus::evaluation_error;
+      sr.message = f.error_message;
+      sr.x = res.x;
+      sr.objective = sr.max_violation = std::numeric_limits<double>::quiet_NaN();
+      res.starts.push_back(sr);
     }
+    res.wall_s = std::chrono::duration<double>(Clock::now() - t0).count();
+    return res;
   }
   // A global search may have passed a better feasible point than where it stopped.
   if (!f.best_z.empty() && (best.violation > kFeasibilityTolerance || f.best_f < best.f - 1e-12 * std::abs(best.f)) &&
-      solver.rfind("nlopt:G", 0) == 0) {
+      (f.interrupted || (kind == SolverKind::nlopt_algorithm && is_global(algorithm)))) {
     best.a.z = f.best_z;
     best.violation = 0;
   }
-  const std::vector<double> z = best.a.z.empty() ? starts[0] : best.a.z;
+  const std::vector<double> z = best.a.z.empty() ? (f.best_z.empty() ? starts[0] : f.best_z) : best.a.z;
   res.x = space.from_unit(z);
   res.eval = ev.evaluate(res.x.data(), false);
   res.constraints = constraint_report(ev, res.eval);
-  res.best_start = std::max(0, best.start);
-  res.solver_status = best.start >= 0 ? messages[std::size_t(best.start)] : (messages.empty() ? "" : messages.front());
-  res.evaluations = f.evaluations;
-  res.gradient_evaluations = f.gradient_evaluations;
   const bool feasible = res.eval.solved && res.eval.max_violation() <= kFeasibilityTolerance;
   if (!feasible) {
-    res.status = "infeasible";
     if (!res.eval.solved) res.diagnosis.push_back("a duty or requirement point has no solution at the best design found");
     for (const auto& c : res.constraints)
       if (c.g > kFeasibilityTolerance)
         res.diagnosis.push_back(fmt::format("{} = {:.4g} {} {} {:.4g} {}", c.name, c.value, c.unit, c.upper ? ">" : "<", c.bound, c.unit));
-  } else if (best.a.converged) {
-    res.status = "success";
-  } else if (best.a.max_evaluations) {
-    res.status = "max_evaluations";
-  } else {
-    res.status = "solver_failure";
   }
+  if (f.interrupted) res.status = RunStatus::interrupted;
+  else if (!feasible) res.status = RunStatus::infeasible;
+  else if (best.a.converged) res.status = RunStatus::success;
+  else if (best.a.max_evaluations) res.status = RunStatus::max_evaluations;
+  else res.status = RunStatus::solver_failure;
   res.wall_s = std::chrono::duration<double>(Clock::now() - t0).count();
   return res;
 }
 
-std::vector<ParetoPoint> pareto_front(const DesignProblem& p, const SolverSpec& spec, int points) {
-  std::vector<ParetoPoint> front;
-  const auto point = [&](const RunResult& r) {
-    return ParetoPoint{r.eval.size_cm3, r.eval.loss_kW, r.x, r.status};
+ParetoFront pareto_front(const DesignProblem& p, const SolverSpec& spec, int points) {
+  ParetoFront out;
+  const auto point = [&](const RunResult& r) { return ParetoPoint{r.eval.size_cm3, r.eval.loss_kW, r.x, r.status}; };
+  // An evaluation error or an interruption ends the sweep.
+  const auto stopped = [&](const RunResult& r) {
+    if (r.status != RunStatus::evaluation_error && r.status != RunStatus::interrupted) return false;
+    out.status = r.status;
+    out.error = r.error;
+    return true;
   };
   const DutyEvaluator by_size(p, Objective::size), by_loss(p, Objective::loss);
   const RunResult small = optimise(by_size, p.space, spec);
+  if (stopped(small)) return out;
   const RunResult best = optimise(by_loss, p.space, spec);
-  if (small.status != "success" || best.status != "success") {
-    if (small.status == "success") front.push_back(point(small));
-    if (best.status == "success") front.push_back(point(best));
-    return front;
+  if (stopped(best)) return out;
+  if (!small.is_success() || !best.is_success()) {
+    if (small.is_success()) out.points.push_back(point(small));
+    if (best.is_success()) out.points.push_back(point(best));
+    out.status = small.is_success() ? best.status : small.status;
+    return out;
   }
   // The loss at the smallest size: minimise loss with the size held there.
   std::vector<double> from = small.x;
@@ -486,14 +687,15 @@ std::vector<ParetoPoint> pareto_front(const DesignProblem& p, const SolverSpec& 
     SolverSpec s = spec;
     s.start = from;
     const RunResult r = optimise(ev, p.space, s);
-    if (r.status == "success") {
-      front.push_back(point(r));
+    if (stopped(r)) return out;
+    if (r.is_success()) {
+      out.points.push_back(point(r));
       from = r.x;
     }
     if (spec.progress) spec.progress(fmt::format("pareto point {}/{}: size ≤ {:.1f} cm³/rev", k + 1, points, cap));
   }
-  front.push_back(point(best));
-  return front;
+  out.points.push_back(point(best));
+  return out;
 }
 
 ToothResult optimise_teeth(const DesignProblem& p, const SolverSpec& spec, int candidates, bool exhaustive) {
@@ -503,6 +705,12 @@ ToothResult optimise_teeth(const DesignProblem& p, const SolverSpec& spec, int c
   const std::size_t at = std::size_t(pos - p.space.free.begin());
   const DutyEvaluator relaxed_ev(p, p.objective);
   const RunResult relaxed = optimise(relaxed_ev, p.space, spec);
+  if (relaxed.status == RunStatus::evaluation_error || relaxed.status == RunStatus::interrupted) {
+    out.best = relaxed;
+    out.problem = p;
+    out.relaxed_status = relaxed.status;
+    return out;
+  }
   out.relaxed_ratio = pos != p.space.free.end() ? relaxed.x[at] : p.space.vars[kPlanetaryRatio].base;
   out.relaxed_objective = relaxed.eval.objective;
   out.relaxed_status = relaxed.status;
@@ -522,19 +730,20 @@ ToothResult optimise_teeth(const DesignProblem& p, const SolverSpec& spec, int c
   std::vector<double> warm = relaxed.x;
   if (pos != p.space.free.end()) warm.erase(warm.begin() + std::ptrdiff_t(at));
   double best = std::numeric_limits<double>::infinity();
+  bool have_best = false;
   for (const auto& [S, R] : pick) {
     DesignProblem q = p;
     q.space.vars[kPlanetaryRatio].base = double(R) / S;
     q.space.vars[kPlanetaryRatio].free = false;
     q.space.free.erase(std::remove(q.space.free.begin(), q.space.free.end(), kPlanetaryRatio), q.space.free.end());
-    ToothCandidate c{S, R, std::numeric_limits<double>::quiet_NaN(), ""};
+    ToothCandidate c{S, R, std::numeric_limits<double>::quiet_NaN(), RunStatus::infeasible};
     RunResult r;
     if (q.space.n_free() == 0) {
       const DutyEvaluator ev(q, q.objective);
       r.eval = ev.evaluate(nullptr, false);
       r.constraints = constraint_report(ev, r.eval);
-      r.status = r.eval.solved && r.eval.max_violation() <= kFeasibilityTolerance ? "success" : "infeasible";
-      r.solver = spec.name;
+      r.status = r.eval.solved && r.eval.max_violation() <= kFeasibilityTolerance ? RunStatus::success : RunStatus::infeasible;
+      r.solver = spec.solver.name();
     } else {
       const DutyEvaluator ev(q, q.objective);
       SolverSpec s2 = spec;
@@ -542,12 +751,21 @@ ToothResult optimise_teeth(const DesignProblem& p, const SolverSpec& spec, int c
       r = optimise(ev, q.space, s2);
     }
     c.status = r.status;
-    if (r.status == "success") c.objective = r.eval.objective;
+    if (r.is_success()) c.objective = r.eval.objective;
     out.tried.push_back(c);
-    if (spec.progress) spec.progress(fmt::format("teeth {}/{}: {}", S, R, r.status == "success" ? fmt::format("{:.6g}", r.eval.objective) : r.status));
-    const bool better = r.status == "success" ? (r.eval.objective < best) : (!std::isfinite(best) && out.best.status.empty());
+    if (r.status == RunStatus::evaluation_error || r.status == RunStatus::interrupted) {
+      out.best = r;
+      out.problem = q;
+      out.sun = S;
+      out.ring = R;
+      return out;
+    }
+    if (spec.progress)
+      spec.progress(fmt::format("teeth {}/{}: {}", S, R, r.is_success() ? fmt::format("{:.6g}", r.eval.objective) : to_string(r.status)));
+    const bool better = r.is_success() ? (r.eval.objective < best) : (!std::isfinite(best) && !have_best);
     if (better) {
-      if (r.status == "success") best = r.eval.objective;
+      have_best = true;
+      if (r.is_success()) best = r.eval.objective;
       out.best = r;
       out.problem = q;
       out.sun = S;
@@ -555,7 +773,7 @@ ToothResult optimise_teeth(const DesignProblem& p, const SolverSpec& spec, int c
     }
   }
   if (pick.empty()) {
-    out.best.status = "infeasible";
+    out.best.status = RunStatus::infeasible;
     out.best.diagnosis.push_back("no tooth pair within the ranges assembles with the number of planets");
     out.problem = p;
   }

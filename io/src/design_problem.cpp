@@ -8,6 +8,7 @@
 #include <fmt/format.h>
 
 #include "hmt/csv.hpp"
+#include "hmt/design/optimise.hpp"
 #include "hmt/io/toml_reader.hpp"
 #include "hmt/units.hpp"
 
@@ -313,6 +314,11 @@ DesignFile parse_design_problem(const std::string& text, const std::string& path
   if (top.has("solver")) {
     TableReader o = top.table("solver");
     f.solver.name = o.optional_string("name").value_or("ipopt");
+    try {
+      (void)design::SolverChoice::parse(f.solver.name);
+    } catch (const OptionError& e) {
+      o.fail("name", "one of \"ipopt\", \"nlopt\", \"nlopt:ALGORITHM\" (an NLopt algorithm such as LN_COBYLA)");
+    }
     const long long starts = o.integer("starts", 1), seed = o.integer("seed", 1), maxe = o.integer("max_evaluations", 0);
     if (starts < 1 || starts > 1000) o.fail("starts", "must be 1 to 1000");
     if (seed < 0) o.fail("seed", "must not be negative");

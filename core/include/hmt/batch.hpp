@@ -7,6 +7,8 @@
 // the scalar solve (steady_state.hpp), with no allocation and no virtual call
 // per point, and in contiguous blocks over `threads` threads. The result does
 // not depend on the thread count. Concurrent calls with distinct outputs are safe.
+#include <atomic>
+
 #include <Eigen/Core>
 
 #include "hmt/steady_state.hpp"
@@ -16,9 +18,14 @@ namespace hmt {
 using PointTable = OperatingPoint<Eigen::ArrayXd>;
 
 struct BatchOptions {
-  int threads = 1;               // 0: all hardware threads
-  std::size_t min_per_thread = 4096;  // smaller batches stay on fewer threads
+  int threads = 1;                    // 0: all hardware threads; at most kMaxThreads
+  std::size_t min_per_thread = 4096;  // smaller batches stay on fewer threads; ≥ 1
   SolverOptions solver{};
+  // Set (by another thread or a signal handler) to stop a long evaluation early: the
+  // evaluators then return false and the table is only partly filled.
+  const std::atomic<bool>* cancel = nullptr;
+  static constexpr int kMaxThreads = 1024;
+  void validate() const;  // throws OptionError (options.hpp)
 };
 
 struct ForwardBatch {
@@ -33,9 +40,10 @@ struct InverseBatch {
   Eigen::ArrayXd target;            // M_o or M_e [N·m]
 };
 
-// Throws std::invalid_argument on mismatched input lengths.
-void evaluate(const Transmission<double>& t, const ForwardBatch& in, PointTable& out, const BatchOptions& o = {});
-void evaluate(const Transmission<double>& t, const InverseBatch& in, PointTable& out, const BatchOptions& o = {});
+// Throws std::invalid_argument on mismatched input lengths, OptionError on invalid options.
+// Returns false when o.cancel stopped the evaluation (rows are then only partly filled).
+bool evaluate(const Transmission<double>& t, const ForwardBatch& in, PointTable& out, const BatchOptions& o = {});
+bool evaluate(const Transmission<double>& t, const InverseBatch& in, PointTable& out, const BatchOptions& o = {});
 
 // Plain scalar loop over the same points (reference and benchmark baseline).
 void evaluate_scalar(const Transmission<double>& t, const ForwardBatch& in, PointTable& out, const SolverOptions& o = {});
@@ -48,7 +56,7 @@ struct DesignBatch {
   Eigen::ArrayXd k_p, k_2, k_hm;  // k_2 is k_mp (output coupled) or k_m (input coupled)
   Eigen::ArrayXd D_1, D_2;        // displacements [m³/rad]
 };
-void evaluate_designs(const Transmission<double>& base, const DesignBatch& designs, const ForwardBatch& points,
+bool evaluate_designs(const Transmission<double>& base, const DesignBatch& designs, const ForwardBatch& points,
                       PointTable& out, const BatchOptions& o = {});
 
 // Resizes every column of a table to n rows.

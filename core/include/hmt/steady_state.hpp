@@ -26,6 +26,7 @@
 #include <variant>
 
 #include "hmt/circuit.hpp"
+#include "hmt/options.hpp"
 
 namespace hmt {
 
@@ -55,11 +56,14 @@ template <class P> struct Limits {
 };
 
 struct SolverOptions {
-  int max_iterations = 40;   // Newton from the lossless guess needs 3–8 with realistic losses
-  double schedule_rounding = 0.0;  // δ of the inverse solve's control law (schedule_eps_1/2)
-  SignSmoothing sign_smoothing;    // of leakage and friction signs (hydrostatic_unit.hpp)
+  int max_iterations = 40;   // Newton from the lossless guess needs 3–8 with realistic losses; 1…1000
+  double schedule_rounding = 0.0;  // δ of the inverse solve's control law (schedule_eps_1/2); 0…0.5
+  SignSmoothing sign_smoothing;    // of leakage and friction signs (hydrostatic_unit.hpp); widths ≥ 0
   double tolerance = 1e-10;  // relative Newton step at which a point counts as converged (the error
-                             // left after such a step is its square: round-off)
+                             // left after such a step is its square: round-off); (0, 1e-3]
+  // Throws OptionError naming the field and value (options.hpp). The solve_* functions and
+  // the batch evaluators call it.
+  void validate() const;
 };
 
 // One operating point (or a lane set of them). SI throughout.
@@ -395,17 +399,20 @@ template <class P, class F> decltype(auto) with_kernel(const Transmission<P>& t,
 template <class T>
 OperatingPoint<T> solve_forward(const Transmission<T>& t, const T& omega_e, const T& eps_1, const T& eps_2, Load load,
                                 const T& target, const SolverOptions& o = {}) {
+  o.validate();
   return with_kernel(t, o, [&](const auto& k) { return k.forward(omega_e, eps_1, eps_2, load, target); });
 }
 template <class T>
 OperatingPoint<T> solve_inverse(const Transmission<T>& t, const T& omega_e, const T& omega_o, Load load,
                                 const T& target, const SolverOptions& o = {}) {
+  o.validate();
   return with_kernel(t, o, [&](const auto& k) { return k.inverse(omega_e, omega_o, load, target); });
 }
 // The inverse solve started from (s, Δp) — typically the double solution, for Jets.
 template <class T>
 OperatingPoint<T> solve_inverse_from(const Transmission<T>& t, const T& omega_e, const T& omega_o, Load load,
                                      const T& target, const T& s_guess, const T& dp_guess, const SolverOptions& o = {}) {
+  o.validate();
   return with_kernel(t, o, [&](const auto& k) { return k.inverse_from(omega_e, omega_o, load, target, s_guess, dp_guess); });
 }
 

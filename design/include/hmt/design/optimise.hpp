@@ -16,26 +16,80 @@
 // feasible result wins. "success" means: the solver converged and every constraint
 // holds to 1e-6 (relative); a run that found no feasible design reports which
 // constraints it could not meet.
+//
+// Exceptions never cross a solver's callbacks: an exception thrown by the evaluator (or by
+// anything inside a callback) is caught there and stored, the solver is stopped at once
+// (NLopt's force_stop, Ipopt's callbacks failing and its intermediate callback asking to
+// stop; the evaluator is never called again), the remaining starts and polishes are
+// skipped, and the run ends as RunStatus::evaluation_error with the exception's message
+// (RunResult::error) and the exception itself (RunResult::exception, for rethrow_if_error()).
+// A set SolverSpec::cancel stops a run the same way, as RunStatus::interrupted with the best
+// feasible design seen so far.
+#include <atomic>
+#include <exception>
 #include <functional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "hmt/design/evaluator.hpp"
 
 namespace hmt::design {
 
+// Which solver: Ipopt, the default NLopt strategy, or one NLopt algorithm by name.
+enum class SolverKind { ipopt, nlopt, nlopt_algorithm };
+struct SolverChoice {
+  SolverKind kind = SolverKind::ipopt;
+  std::string algorithm;  // for nlopt_algorithm: NLopt's name without "NLOPT_" (e.g. "LN_COBYLA")
+  // "ipopt", "nlopt" or "nlopt:ALGORITHM"; throws OptionError for anything else (the
+  // algorithm must be one NLopt knows).
+  static SolverChoice parse(std::string_view name);
+  std::string name() const;  // as parse() takes it
+};
+
 struct SolverSpec {
-  std::string name = "ipopt";
-  int starts = 1;
+  SolverChoice solver;      // default Ipopt
+  int starts = 1;           // 1…1000
   unsigned seed = 1;
-  int max_evaluations = 0;  // 0: the solver's default budget
-  double tolerance = 1e-8;  // relative, on the objective / step
+  int max_evaluations = 0;  // 0: the solver's default budget; else ≥ 1 (Ipopt: iterations)
+  double tolerance = 1e-8;  // relative, on the objective / step; (0, 0.01]
   std::function<void(const std::string&)> progress;  // called about once a second on long runs
   std::vector<double> start;  // first start (problem units); empty: the design space's start
+  const std::atomic<bool>* cancel = nullptr;  // set to stop the run (Ctrl-C): RunStatus::interrupted
+  // Throws OptionError naming the field and value; optimise() calls it.
+  void validate() const;
 };
 
 inline constexpr double kFeasibilityTolerance = 1e-6;  // on normalised g
 inline constexpr double kActiveTolerance = 1e-4;       // |g| below this: the constraint is active
+
+// The outcome of a run (its JSON strings are those of to_string):
+//   success           converged, and every constraint holds to kFeasibilityTolerance
+//   infeasible        no design found that meets every constraint
+//   max_evaluations   feasible, but the solver stopped at its budget
+//   solver_failure    feasible, but the solver stopped without converging
+//   evaluation_error  the evaluator threw: the run was stopped (RunResult::error says why)
+//   interrupted       SolverSpec::cancel was set: the best feasible design so far
+enum class RunStatus { success, infeasible, max_evaluations, solver_failure, evaluation_error, interrupted };
+const char* to_string(RunStatus s);
+
+// What a backend itself said at the end of one call: Ipopt's ApplicationReturnStatus,
+// NLopt's nlopt_result, with their names ("Solve_Succeeded", "NLOPT_XTOL_REACHED").
+struct BackendStatus {
+  std::string solver;  // "ipopt", "nlopt:LD_SLSQP", …
+  int code = 0;
+  std::string name;
+};
+
+// One start of a multi-start run.
+struct StartResult {
+  int start = 0;
+  RunStatus status = RunStatus::solver_failure;  // of this start alone
+  std::string message;                           // the solver's own words, as in RunResult::solver_status
+  std::vector<BackendStatus> backend;            // every solver call of the start, in order
+  std::vector<double> x;                         // where it ended (problem units)
+  double objective = 0, max_violation = 0;       // there (NaN when the design has no solution)
+};
 
 struct ConstraintResult {
   std::string name, unit;
@@ -46,19 +100,27 @@ struct ConstraintResult {
 };
 
 struct RunResult {
-  std::string status;         // "success", "infeasible", "max_evaluations", "solver_failure"
+  RunStatus status = RunStatus::solver_failure;
+  [[nodiscard]] bool is_success() const { return status == RunStatus::success; }
   std::string solver;         // what ran, e.g. "nlopt:GN_DIRECT_L+LN_COBYLA"
-  std::string solver_status;  // the solver's own words
+  std::string solver_status;  // the best start's message
+  std::string error;          // evaluation_error: the exception's message and where it was thrown
+  std::exception_ptr exception;  // evaluation_error: the exception itself
+  void rethrow_if_error() const {
+    if (exception) std::rethrow_exception(exception);
+  }
   std::vector<double> x;      // free variables, in problem units
-  Evaluation eval;            // at x
+  Evaluation eval;            // at x (not evaluated after an evaluation error)
   std::vector<ConstraintResult> constraints;
   std::vector<std::string> diagnosis;  // for infeasible runs: the constraints not met
+  std::vector<StartResult> starts;     // every start that ran
   int evaluations = 0, gradient_evaluations = 0, iterations = 0;
   int best_start = 0;
   double wall_s = 0;
 };
 
-// Throws std::invalid_argument for an unknown solver or algorithm name.
+// Throws OptionError for invalid options (SolverSpec::validate), std::invalid_argument for a
+// design space with no free variable.
 RunResult optimise(const Evaluator& ev, const DesignSpace& space, const SolverSpec& spec);
 
 std::vector<ConstraintResult> constraint_report(const Evaluator& ev, const Evaluation& e);
@@ -69,11 +131,19 @@ std::vector<ConstraintResult> constraint_report(const Evaluator& ev, const Evalu
 struct ParetoPoint {
   double size_cm3, loss_kW;
   std::vector<double> x;
-  std::string status;
+  RunStatus status;
 };
-std::vector<ParetoPoint> pareto_front(const DesignProblem& p, const SolverSpec& spec, int points);
+// A run that ends in an evaluation error or an interruption stops the sweep: `status` and
+// `error` then say so, and `points` holds the points found before.
+struct ParetoFront {
+  std::vector<ParetoPoint> points;
+  RunStatus status = RunStatus::success;
+  std::string error;
+};
+ParetoFront pareto_front(const DesignProblem& p, const SolverSpec& spec, int points);
 
-// Integer tooth counts of a planetary (DesignSpace::planetary with integer = true): the
+// Integer tooth counts (an evaluation error or interruption in any run ends the search with
+// that run as `best`) of a planetary (DesignSpace::planetary with integer = true): the
 // continuous relaxation over the ratio R/S first, then the inner continuous problem (every
 // other free variable) solved for each of the `candidates` assembling tooth pairs whose
 // ratio lies nearest the relaxed optimum (or for every pair with `exhaustive`), warm-started
@@ -83,14 +153,14 @@ std::vector<ParetoPoint> pareto_front(const DesignProblem& p, const SolverSpec& 
 struct ToothCandidate {
   int sun, ring;
   double objective;  // NaN when that pair's inner problem found no feasible design
-  std::string status;
+  RunStatus status;
 };
 struct ToothResult {
   RunResult best;                  // x: the free variables of `problem` (ratio fixed)
   DesignProblem problem;           // the design problem with the winning ratio fixed
   int sun = 0, ring = 0;
   double relaxed_ratio = 0, relaxed_objective = 0;
-  std::string relaxed_status;
+  RunStatus relaxed_status = RunStatus::solver_failure;
   std::vector<ToothCandidate> tried;
 };
 ToothResult optimise_teeth(const DesignProblem& p, const SolverSpec& spec, int candidates = 6, bool exhaustive = false);
