@@ -1,6 +1,7 @@
 #pragma once
 // Subcommands of `hmt`. Each registers its options on the app and returns the
 // function that runs it; that function returns the process exit code.
+#include <cstdint>
 #include <functional>
 
 #include <CLI/CLI.hpp>
@@ -10,6 +11,12 @@ namespace hmt::cli {
 inline constexpr int kExitBadInput = 2;  // malformed problem, unknown key, infeasible request...
 inline constexpr int kExitFailure = 1;   // anything else that went wrong (a solver that did not converge)
 inline constexpr int kExitInfeasible = 3;  // a design problem with no feasible design found
+
+// The largest input file a command reads whole: a quarter of the memory available now
+// (HMT_MEMORY_LIMIT_MB, when set, stands for the available memory: for tests and shared machines).
+std::uintmax_t input_size_limit();
+// The memory a command may plan to hold [bytes]: the available memory (or HMT_MEMORY_LIMIT_MB), less a margin.
+std::uintmax_t memory_budget();
 
 std::function<int()> add_steady(CLI::App& app);
 std::function<int()> add_fit(CLI::App& app);

@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.hpp"
+#include "hmt/input_file.hpp"
 #include "hmt/fitting/fit.hpp"
 #include "hmt/io/gnuplot.hpp"
 #include "hmt/units.hpp"
@@ -134,13 +135,13 @@ int run_fit(const FitArgs& a) {
   std::vector<fitting::FitResult> all;
   const Fluid<double> fluid{a.viscosity, a.density, a.bulk_modulus};
   try {
-    map = fitting::read_efficiency_map(a.map, D, mode);
+    map = fitting::read_efficiency_map(a.map, D, mode, input_size_limit());
     fitting::FitOptions o;
-    o.robust = a.robust;
+    o.robust = fitting::robust_loss(a.robust);
     o.robust_scale = a.robust_scale;
     o.folds = a.folds;
     o.order = a.order;
-    o.residuals = a.residuals;
+    o.residuals = fitting::residuals_kind(a.residuals);
     r = fitting::fit(map, fitting::model_kind(a.model), D, fluid, o);
     if (a.compare)
       for (fitting::ModelKind k : fitting::all_models()) {
@@ -148,22 +149,27 @@ int run_fit(const FitArgs& a) {
         all.push_back(k == r.model ? r : fitting::fit(map, k, D, fluid, o));
       }
   } catch (const fitting::MapError& e) {
-    std::cerr << "hmt fit: " << e.what() << "\n";
+    std::cerr << "hmt fit: " << one_line(e.what()) << "\n";
     return kExitBadInput;
   } catch (const std::invalid_argument& e) {
-    for (const auto& b : map.rejected) std::cerr << fmt::format("hmt fit: {}:{}: rejected: {}\n", map.path, b.line, b.reason);
-    std::cerr << "hmt fit: " << e.what() << "\n";
+    for (const auto& b : map.rejected) std::cerr << fmt::format("hmt fit: {}:{}: rejected: {}\n", one_line(map.path), b.line, b.reason);
+    std::cerr << "hmt fit: " << one_line(e.what()) << "\n";
     return kExitBadInput;
+  } catch (const fitting::FitError& e) {
+    for (const auto& b : map.rejected) std::cerr << fmt::format("hmt fit: {}:{}: rejected: {}\n", one_line(map.path), b.line, b.reason);
+    std::cerr << "hmt fit: " << one_line(a.map) << ": " << one_line(e.what()) << "\n";
+    return kExitFailure;
   }
-  for (const auto& b : map.rejected) std::cerr << fmt::format("hmt fit: {}:{}: rejected: {}\n", map.path, b.line, b.reason);
+  for (const auto& b : map.rejected) std::cerr << fmt::format("hmt fit: {}:{}: rejected: {}\n", one_line(map.path), b.line, b.reason);
   if (!a.out.empty()) {
     std::ofstream f(a.out);
     f << "# " << fitting::model_name(r.model) << " loss model fitted by hmt fit to " << a.map << " (" << a.displacement_cm3
       << " cm3/rev, --unit " << a.unit << ")\n# use from a problem file: [pump.loss] or [motor.loss] with file = \"...\"\n"
       << loss_block(r, a.displacement_cm3);
+    f.close();
     if (!f) {
-      std::cerr << "hmt fit: --out " << a.out << ": cannot write the file\n";
-      return kExitBadInput;
+      std::cerr << "hmt fit: --out " << one_line(a.out) << ": cannot write the file\n";
+      return kExitFailure;
     }
   }
 

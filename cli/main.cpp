@@ -1,12 +1,33 @@
 // hmt — command line of hmtkit.
 #include <cstdio>
+#include <cstdlib>
 #include <exception>
 #include <functional>
 #include <iostream>
 
 #include "commands.hpp"
+#include "hmt/fitting/solver_logging.hpp"
+#include "hmt/input_file.hpp"
+#include "hmt/options.hpp"
+
+namespace hmt::cli {
+
+std::uintmax_t memory_budget() {
+  if (const char* mb = std::getenv("HMT_MEMORY_LIMIT_MB")) {
+    char* end = nullptr;
+    const double v = std::strtod(mb, &end);
+    if (end != mb && v > 0) return std::uintmax_t(v * 1e6);
+  }
+  const std::uintmax_t avail = available_memory();
+  return avail > 0 ? avail / 10 * 8 : std::uintmax_t(4) << 30;  // 80 %; 4 GiB if unknown
+}
+
+std::uintmax_t input_size_limit() { return memory_budget() / 4; }
+
+}  // namespace hmt::cli
 
 int main(int argc, char** argv) {
+  hmt::fitting::quiet_solver_logging();  // Ceres' glog output never reaches the terminal
   CLI::App app{"hmtkit: design of hydrostatic-mechanical power split CVTs", "hmt"};
   app.set_version_flag("--version", std::string("hmt ") + HMT_VERSION);
   app.require_subcommand(1);
@@ -28,13 +49,16 @@ int main(int argc, char** argv) {
   } catch (const CLI::CallForVersion& e) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
-    std::cerr << "hmt: " << e.what() << "\n";
+    std::cerr << "hmt: " << hmt::one_line(e.what()) << "\n";
     return hmt::cli::kExitBadInput;
   }
   try {
     return run ? run() : hmt::cli::kExitBadInput;
+  } catch (const hmt::OptionError& e) {
+    std::cerr << "hmt: " << hmt::one_line(e.what()) << "\n";
+    return hmt::cli::kExitBadInput;
   } catch (const std::exception& e) {
-    std::cerr << "hmt: " << e.what() << "\n";
+    std::cerr << "hmt: " << hmt::one_line(e.what()) << "\n";
     return hmt::cli::kExitFailure;
   }
 }

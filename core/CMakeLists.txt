@@ -4,7 +4,8 @@ add_library(hmt_core
   src/circuit.cpp
   src/steady_state.cpp
   src/batch.cpp
-  src/options.cpp)
+  src/options.cpp
+  src/input_file.cpp)
 target_include_directories(hmt_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(hmt_core PUBLIC Eigen3::Eigen Threads::Threads PRIVATE hmt_options)
 target_compile_features(hmt_core PUBLIC cxx_std_20)

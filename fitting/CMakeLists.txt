@@ -1,4 +1,4 @@
 # hmt_fitting: efficiency maps and Ceres fits of the core's loss models.
-add_library(hmt_fitting src/efficiency_map.cpp src/fit.cpp src/size_laws.cpp)
+add_library(hmt_fitting src/efficiency_map.cpp src/fit.cpp src/size_laws.cpp src/ceres_guard.cpp src/solver_logging.cpp)
 target_include_directories(hmt_fitting PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(hmt_fitting PUBLIC hmt_core PRIVATE Ceres::ceres fmt::fmt hmt_options)
+target_link_libraries(hmt_fitting PUBLIC hmt_core Ceres::ceres PRIVATE fmt::fmt hmt_options)

@@ -3,7 +3,9 @@
 
 #include <cmath>
 #include <filesystem>
+#include <atomic>
 #include <limits>
+#include <stdexcept>
 
 #include "helpers.hpp"
 #include "hmt/design/optimise.hpp"
@@ -275,4 +277,120 @@ TEST_CASE("Integer tooth counts: the nearest-ratio search finds the exhaustive o
   CHECK(near.relaxed_objective <= near.best.eval.objective + 1e-9);
   for (const auto& c : all.tried)
     if (std::isfinite(c.objective)) CHECK(c.objective >= near.relaxed_objective - 1e-6 * std::abs(near.relaxed_objective));
+}
+
+namespace {
+// The duty evaluator of a problem, throwing at its k-th call (counted with and without
+// gradients); it counts the calls made after it threw, which must be none.
+class ThrowingEvaluator final : public Evaluator {
+ public:
+  ThrowingEvaluator(const Evaluator& inner, int k) : inner_(inner), k_(k) {}
+  int n() const override { return inner_.n(); }
+  const std::vector<ConstraintInfo>& constraints() const override { return inner_.constraints(); }
+  Evaluation evaluate(const double* x, bool derivatives) const override {
+    ++calls;
+    if (calls == k_) throw std::runtime_error("injected failure at call " + std::to_string(k_));
+    if (calls > k_) ++after;
+    return inner_.evaluate(x, derivatives);
+  }
+  mutable int calls = 0, after = 0;
+
+ private:
+  const Evaluator& inner_;
+  int k_;
+};
+}  // namespace
+
+TEST_CASE("An evaluator that throws inside any solver ends the run as evaluation_error with its message", "[design][errors]") {
+  DesignProblem p = make_problem(true, {1, 4});
+  p.req.lockup_low = 6 * units::kmh;
+  p.req.lockup_high = 14 * units::kmh;
+  const DutyEvaluator duty(p, Objective::loss);
+  // Every solver class: Ipopt, the default NLopt strategy (global, then local, then COBYLA),
+  // local gradient, local derivative-free, AUGLAG-wrapped (BOBYQA, L-BFGS), global with and
+  // without constraints, MLSL.
+  const char* solvers[] = {"ipopt",          "nlopt",           "nlopt:LD_SLSQP",    "nlopt:LD_MMA",      "nlopt:LN_COBYLA",
+                           "nlopt:LN_BOBYQA", "nlopt:LD_LBFGS", "nlopt:GN_DIRECT_L", "nlopt:GN_ISRES", "nlopt:GN_MLSL_LDS"};
+  for (const char* solver : solvers)
+    for (int k : {1, 2, 7, 60}) {
+      const ThrowingEvaluator ev(duty, k);
+      SolverSpec spec;
+      spec.solver = SolverChoice::parse(solver);
+      spec.starts = 3;
+      const RunResult r = optimise(ev, p.space, spec);
+      INFO(solver << ", throwing at call " << k << ": " << to_string(r.status) << " (" << r.solver_status << "), " << ev.calls
+                  << " calls; error: " << r.error);
+      REQUIRE(ev.calls >= k);  // every solver gets that far
+      CHECK(r.status == RunStatus::evaluation_error);
+      CHECK_FALSE(r.is_success());
+      CHECK(r.error.find("injected failure at call " + std::to_string(k)) != std::string::npos);
+      CHECK(r.error.find("at evaluation " + std::to_string(k)) != std::string::npos);
+      CHECK(ev.after == 0);  // stopped at once: never evaluated again, no polish, no further start
+      CHECK(ev.calls == k);
+      REQUIRE_FALSE(r.starts.empty());
+      CHECK(r.starts.back().status == RunStatus::evaluation_error);
+      CHECK_THROWS_WITH(r.rethrow_if_error(), "injected failure at call " + std::to_string(k));
+    }
+}
+
+TEST_CASE("A cancelled run ends as interrupted with the best feasible design seen", "[design][errors]") {
+  DesignProblem p = make_problem(true, {1, 4});
+  const DutyEvaluator duty(p, Objective::loss);
+  std::atomic<bool> cancel{true};
+  SolverSpec spec;
+  spec.cancel = &cancel;
+  const RunResult r = optimise(duty, p.space, spec);
+  CHECK(r.status == RunStatus::interrupted);
+  CHECK(r.evaluations + r.gradient_evaluations == 0);
+  CHECK(std::string(to_string(r.status)) == "interrupted");
+}
+
+TEST_CASE("Solver options are validated by optimise(), naming field and value", "[design][errors]") {
+  const DesignProblem p = make_problem(true, {1, 4});
+  const DutyEvaluator ev(p, Objective::loss);
+  CHECK_THROWS_WITH(SolverChoice::parse("Ipopt"), Catch::Contains("solver = \"Ipopt\": one of \"ipopt\", \"nlopt\""));
+  CHECK_THROWS_WITH(SolverChoice::parse("nlopt:LN_COBYLAX"), Catch::Contains("\"nlopt:LN_COBYLAX\": not an NLopt algorithm"));
+  CHECK(SolverChoice::parse("nlopt:LN_COBYLA").name() == "nlopt:LN_COBYLA");
+  const auto with = [](auto change) {
+    SolverSpec s;
+    change(s);
+    return s;
+  };
+  CHECK_THROWS_WITH(optimise(ev, p.space, with([](SolverSpec& s) { s.starts = 0; })), "SolverSpec.starts = 0: must be 1 to 1000");
+  CHECK_THROWS_WITH(optimise(ev, p.space, with([](SolverSpec& s) { s.tolerance = -1; })),
+                    "SolverSpec.tolerance = -1: must be in (0, 0.01]");
+  CHECK_THROWS_WITH(optimise(ev, p.space, with([](SolverSpec& s) { s.max_evaluations = -3; })),
+                    Catch::StartsWith("SolverSpec.max_evaluations = -3"));
+  CHECK_THROWS_WITH(optimise(ev, p.space, with([](SolverSpec& s) { s.start = {1.0}; })),
+                    "SolverSpec.start has 1 values for 2 free variables");
+  CHECK(std::string(to_string(RunStatus::success)) == "success");
+  CHECK(std::string(to_string(RunStatus::infeasible)) == "infeasible");
+  CHECK(std::string(to_string(RunStatus::max_evaluations)) == "max_evaluations");
+  CHECK(std::string(to_string(RunStatus::solver_failure)) == "solver_failure");
+  CHECK(std::string(to_string(RunStatus::evaluation_error)) == "evaluation_error");
+}
+
+TEST_CASE("Every start keeps its status, message and the backend's own status", "[design][solvers]") {
+  const DesignProblem p = make_problem(true, {1, 4});
+  const DutyEvaluator ev(p, Objective::loss);
+  for (const char* solver : {"ipopt", "nlopt:LD_SLSQP"}) {
+    SolverSpec spec;
+    spec.solver = SolverChoice::parse(solver);
+    spec.starts = 3;
+    const RunResult r = optimise(ev, p.space, spec);
+    INFO(solver);
+    REQUIRE(r.is_success());
+    REQUIRE(r.starts.size() == 3);
+    for (const StartResult& s : r.starts) {
+      REQUIRE_FALSE(s.backend.empty());
+      if (std::string(solver) == "ipopt") {
+        CHECK(s.backend.front().solver == "ipopt");
+        if (s.status == RunStatus::success && s.message == "Solve_Succeeded") CHECK(s.backend.front().code == 0);
+      } else {
+        CHECK(s.backend.front().solver == "nlopt:LD_SLSQP");
+        CHECK(s.backend.front().name.rfind("NLOPT_", 0) == 0);
+      }
+    }
+    CHECK(r.starts[std::size_t(r.best_start)].status == RunStatus::success);
+  }
 }

@@ -1,4 +1,7 @@
 // Loss-model fitting: recovery of known coefficients, the public A6VM map, bad rows.
+// Ceres (and glog, whose CHECK Catch must override) before Catch.
+#include <ceres/ceres.h>
+
 #include <catch2/catch.hpp>
 
 #include <ceres/jet.h>
@@ -8,6 +11,7 @@
 #include <random>
 #include <sstream>
 
+#include "hmt/fitting/ceres_guard.hpp"
 #include "hmt/fitting/fit.hpp"
 #include "hmt/hydrostatic_unit.hpp"
 #include "hmt/units.hpp"
@@ -214,7 +218,7 @@ TEST_CASE("The public A6VM four-quadrant map is fitted within the stated error",
   // ... but the efficiencies only when they are what is fitted. Measured with efficiency
   // residuals: Pourmovahed 0.0314, polynomial 0.0234.
   FitOptions eff;
-  eff.residuals = "efficiency";
+  eff.residuals = fitting::Residuals::efficiency;
   const FitResult pe = fit(map, ModelKind::pourmovahed, 28.1 * units::cm3_per_rev, kFluid, eff);
   CHECK(pe.rmse.eta_total < 0.063);
   CHECK(pe.rmse.eta_total < p.rmse.eta_total);
@@ -255,4 +259,100 @@ TEST_CASE("Map rows that are malformed or impossible are rejected with their lin
   CHECK_THROWS_WITH(parse_efficiency_map("speed_rpm,dp_bar,eps,Q_lpm,M_Nm,T_C\n", "h.csv", D, UnitMode::pump),
                     Catch::Contains("column 'T_C'"));
   CHECK_THROWS_WITH(parse_efficiency_map("# only a comment\n", "e.csv", D, UnitMode::pump), Catch::Contains("no header"));
+}
+
+TEST_CASE("Cells outside the physical ranges are rejected with their line", "[fitting][errors]") {
+  const double D = 28.1 * units::cm3_per_rev;
+  const std::string text =
+      "speed_rpm,dp_bar,eps,Q_lpm,M_Nm\n"
+      "1000,200,1,27,95\n"         // line 2: good
+      "1e300,200,1,27,95\n"        // line 3: speed
+      "1000,-9000,1,27,95\n"       // line 4: pressure
+      "1000,200,1,1e9,95\n"        // line 5: flow
+      "1000,200,1,27,-5e7\n"       // line 6: torque
+      "1000,200,1,27,9\x1b[2J\n";  // line 7: a terminal escape in a cell: echoed escaped
+  const EfficiencyMap m = parse_efficiency_map(text, "m.csv", D, UnitMode::automatic);
+  REQUIRE(m.rows.size() == 1);
+  REQUIRE(m.rejected.size() == 5);
+  const char* words[] = {"speed_rpm = 1e300 outside the physical range [-60000, 60000]", "dp_bar = -9000 outside",
+                         "Q_lpm = 1e9 outside", "M_Nm = -5e7 outside", "M_Nm = '9\\x1b[2J' is not a number"};
+  for (int i = 0; i < 5; ++i) {
+    INFO(m.rejected[i].reason);
+    CHECK(m.rejected[i].line == i + 3);
+    CHECK(m.rejected[i].reason.find(words[i]) != std::string::npos);
+  }
+}
+
+TEST_CASE("Fit options are validated by fit(), and names select their enums", "[fitting][errors]") {
+  const EfficiencyMap map = synthetic_map(Pourmovahed<double>{4.26e-9, 0, 23.5e3, 53.7e-3, 53.6}, 0, 0, 1);
+  const auto bad = [&](auto change, const char* message) {
+    FitOptions o;
+    change(o);
+    CHECK_THROWS_WITH(fit(map, ModelKind::wilson, kD, kFluid, o), message);
+  };
+  bad([](FitOptions& o) { o.folds = 1; }, "FitOptions.folds = 1: must be 0 (none) or 2 to 50");
+  bad([](FitOptions& o) { o.robust_scale = 0; }, "FitOptions.robust_scale = 0: must be positive");
+  bad([](FitOptions& o) { o.max_iterations = 0; }, "FitOptions.max_iterations = 0: must be 1 to 100000");
+  bad([](FitOptions& o) { o.order = 7; }, "FitOptions.order = 7: must be 1 to 4");
+  bad([](FitOptions& o) { o.robust = RobustLoss(9); }, "FitOptions.robust = 9: not a RobustLoss");
+  CHECK_THROWS_WITH(fit(map, ModelKind::wilson, -kD, kFluid), Catch::StartsWith("fit: displacement D [m³/rad] = -"));
+  CHECK_THROWS_WITH(robust_loss("Huber"), "FitOptions.robust = \"Huber\": one of \"none\", \"huber\", \"cauchy\"");
+  CHECK_THROWS_WITH(residuals_kind("efficiencies"),
+                    "FitOptions.residuals = \"efficiencies\": one of \"flow_torque\", \"efficiency\"");
+  CHECK(robust_loss("cauchy") == RobustLoss::cauchy);
+  CHECK(residuals_kind("efficiency") == Residuals::efficiency);
+  CHECK(std::string(name_of(Residuals::flow_torque)) == "flow_torque");
+  // The fit keeps Ceres' termination type.
+  const FitResult r = fit(map, ModelKind::wilson, kD, kFluid);
+  CHECK((r.termination_type == ceres::CONVERGENCE || r.termination_type == ceres::NO_CONVERGENCE));
+}
+
+namespace {
+// (x − 3)² as an autodiff cost that throws at its k-th evaluation.
+struct ThrowingSquare {
+  int k;
+  int* calls;
+  int* after;
+  template <class T> bool operator()(const T* x, T* r) const {
+    ++*calls;
+    if (*calls == k) throw std::runtime_error("cost threw at call " + std::to_string(k));
+    if (*calls > k) ++*after;
+    r[0] = x[0] - 3.0;
+    return true;
+  }
+};
+}  // namespace
+
+TEST_CASE("A cost function that throws inside Ceres stops the solve; the exception surfaces after it", "[fitting][errors]") {
+  for (int k : {1, 2, 4}) {
+    int calls = 0, after = 0;
+    double x = 10.0;
+    CeresGuard guard;
+    ceres::Problem problem;
+    problem.AddResidualBlock(
+        guard.wrap(new ceres::AutoDiffCostFunction<ThrowingSquare, 1, 1>(new ThrowingSquare{k, &calls, &after})), nullptr, &x);
+    ceres::Solver::Options o;
+    o.logging_type = ceres::SILENT;
+    o.callbacks.push_back(guard.callback());
+    ceres::Solver::Summary s;
+    ceres::Solve(o, &problem, &s);
+    INFO("k = " << k << ": " << s.message);
+    CHECK(guard.caught());
+    CHECK(after == 0);
+    CHECK(s.termination_type != ceres::CONVERGENCE);
+    CHECK_THROWS_WITH(guard.rethrow_if_caught(), "cost threw at call " + std::to_string(k));
+  }
+  // Without a throw the guard is invisible.
+  int calls = 0, after = 0;
+  double x = 10.0;
+  CeresGuard guard;
+  ceres::Problem problem;
+  problem.AddResidualBlock(
+      guard.wrap(new ceres::AutoDiffCostFunction<ThrowingSquare, 1, 1>(new ThrowingSquare{1000, &calls, &after})), nullptr, &x);
+  ceres::Solver::Options o;
+  o.callbacks.push_back(guard.callback());
+  ceres::Solver::Summary s;
+  ceres::Solve(o, &problem, &s);
+  CHECK_FALSE(guard.caught());
+  CHECK(x == Approx(3.0).epsilon(1e-6));
 }

@@ -9,6 +9,8 @@
 #include <fmt/format.h>
 
 #include "hmt/csv.hpp"
+#include "hmt/input_file.hpp"
+#include "hmt/options.hpp"
 #include "hmt/units.hpp"
 
 namespace hmt::fitting {
@@ -30,7 +32,7 @@ EfficiencyMap parse_efficiency_map(const std::string& text, const std::string& p
       for (int i = 0; i < int(cells.size()); ++i) {
         const std::string& c = cells[i];
         if (c != "speed_rpm" && c != "dp_bar" && c != "eps" && c != "Q_lpm" && c != "M_Nm" && c != "eta_v" && c != "eta_hm")
-          throw MapError(fmt::format("{}:{}: column '{}': unknown (expected speed_rpm, dp_bar, eps and Q_lpm, M_Nm or eta_v, eta_hm)", path, n, c));
+          throw MapError(fmt::format("{}:{}: column '{}': unknown (expected speed_rpm, dp_bar, eps and Q_lpm, M_Nm or eta_v, eta_hm)", path, n, one_line(c)));
         if (col.count(c)) throw MapError(fmt::format("{}:{}: column '{}' appears twice", path, n, c));
         col[c] = i;
       }
@@ -51,11 +53,21 @@ EfficiencyMap parse_efficiency_map(const std::string& text, const std::string& p
     std::string bad;
     for (const auto& [name, i] : col) {
       double x = 0;
-      if (!csv::parse_number(cells[i], x)) bad = fmt::format("{} = '{}' is not a number", name, cells[i]);
-      else if (!std::isfinite(x)) bad = fmt::format("{} = {} is not finite", name, cells[i]);
+      if (!csv::parse_number(cells[i], x)) bad = fmt::format("{} = '{}' is not a number", name, one_line(cells[i]));
+      else if (!std::isfinite(x)) bad = fmt::format("{} = {} is not finite", name, one_line(cells[i]));
       if (!bad.empty()) break;
       v[name] = x;
     }
+    if (!bad.empty()) {
+      reject(bad);
+      continue;
+    }
+    for (const auto& [name, limit] : {std::pair{"speed_rpm", kMaxMapSpeedRpm}, std::pair{"dp_bar", kMaxMapDpBar},
+                                      std::pair{"Q_lpm", kMaxMapFlowLpm}, std::pair{"M_Nm", kMaxMapTorqueNm}})
+      if (v.count(name) && std::abs(v[name]) > limit) {
+        bad = fmt::format("{} = {} outside the physical range [-{}, {}]", name, one_line(cells[col[name]]), limit, limit);
+        break;
+      }
     if (!bad.empty()) {
       reject(bad);
       continue;
@@ -97,12 +109,10 @@ EfficiencyMap parse_efficiency_map(const std::string& text, const std::string& p
   return map;
 }
 
-EfficiencyMap read_efficiency_map(const std::string& path, double D, UnitMode mode) {
-  std::ifstream f(path, std::ios::binary);
-  if (!f) throw MapError(fmt::format("{}: cannot open the map file", path));
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return parse_efficiency_map(ss.str(), path, D, mode);
+EfficiencyMap read_efficiency_map(const std::string& path, double D, UnitMode mode, std::uintmax_t max_bytes) {
+  std::string text, why;
+  if (!read_input_file(path, "map file", max_bytes, text, why)) throw MapError(why);
+  return parse_efficiency_map(text, path, D, mode);
 }
 
 }  // namespace hmt::fitting

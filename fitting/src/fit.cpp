@@ -8,6 +8,9 @@
 #include <stdexcept>
 
 #include <ceres/ceres.h>
+#include <fmt/format.h>
+
+#include "hmt/fitting/ceres_guard.hpp"
 
 #include "hmt/hydrostatic_unit.hpp"
 #include "hmt/units.hpp"
@@ -177,6 +180,9 @@ struct Solve {
   double cost;
   int iterations;
   std::string message;
+  ceres::TerminationType termination = ceres::FAILURE;
+  bool usable = false;
+  CeresGuard guard;  // of the cost functions of the kept problem (the covariance evaluates them too)
 };
 
 // One weighted solve from theta0; the problem is kept for the covariance when wanted.
@@ -184,15 +190,17 @@ Solve solve(const ModelInfo& mi, const std::vector<const MapRow*>& rows, double 
             const std::vector<double>& theta0, double wQ, double wM, const FitOptions& o, bool robust,
             std::unique_ptr<ceres::Problem>* keep = nullptr) {
   Solve s{theta0, 0, 0, ""};
+  const CeresGuard& guard = s.guard;
   auto problem = std::make_unique<ceres::Problem>();
   for (const MapRow* r : rows) {
-    auto* cost = new ceres::DynamicAutoDiffCostFunction<RowCost, 8>(new RowCost{&mi, r, D, fluid, wQ, wM, o.residuals == "efficiency"});
+    auto* cost = new ceres::DynamicAutoDiffCostFunction<RowCost, 8>(
+        new RowCost{&mi, r, D, fluid, wQ, wM, o.residuals == Residuals::efficiency});
     cost->AddParameterBlock(int(mi.scales.size()));
     cost->SetNumResiduals(2);
     ceres::LossFunction* loss = nullptr;
-    if (robust && o.robust == "huber") loss = new ceres::HuberLoss(o.robust_scale);
-    if (robust && o.robust == "cauchy") loss = new ceres::CauchyLoss(o.robust_scale);
-    problem->AddResidualBlock(cost, loss, s.theta.data());
+    if (robust && o.robust == RobustLoss::huber) loss = new ceres::HuberLoss(o.robust_scale);
+    if (robust && o.robust == RobustLoss::cauchy) loss = new ceres::CauchyLoss(o.robust_scale);
+    problem->AddResidualBlock(guard.wrap(cost), loss, s.theta.data());
   }
   for (int k = 0; k < int(mi.scales.size()); ++k) {
     problem->SetParameterLowerBound(s.theta.data(), k, mi.lower[k]);
@@ -206,12 +214,16 @@ Solve solve(const ModelInfo& mi, const std::vector<const MapRow*>& rows, double 
   opt.parameter_tolerance = 1e-14;
   opt.linear_solver_type = ceres::DENSE_QR;
   opt.num_threads = 1;  // deterministic
+  opt.logging_type = ceres::SILENT;
+  opt.callbacks.push_back(guard.callback());
   ceres::Solver::Summary sum;
   ceres::Solve(opt, problem.get(), &sum);
+  guard.rethrow_if_caught();  // a cost evaluation threw: that, not Ceres' words, is the reason
   s.cost = sum.final_cost;
   s.iterations = int(sum.iterations.size());
   s.message = sum.message;
-  if (!sum.IsSolutionUsable()) s.cost = std::numeric_limits<double>::infinity();
+  s.termination = sum.termination_type;
+  s.usable = sum.IsSolutionUsable() && std::isfinite(sum.final_cost);
   if (keep) *keep = std::move(problem);
   return s;
 }
@@ -229,6 +241,7 @@ struct FitCore {
   double wQ, wM, cost;
   int iterations;
   std::string message;
+  ceres::TerminationType termination;
 };
 
 FitCore fit_rows(const ModelInfo& mi, const std::vector<const MapRow*>& all_rows, double D, const Fluid<double>& fluid,
@@ -236,7 +249,7 @@ FitCore fit_rows(const ModelInfo& mi, const std::vector<const MapRow*>& all_rows
   std::vector<MapRow> plain;
   for (const MapRow* r : all_rows) plain.push_back(*r);
   const Scales fs = full_scale(plain, D);
-  const bool eff = o.residuals == "efficiency";
+  const bool eff = o.residuals == Residuals::efficiency;
   std::vector<const MapRow*> rows;
   for (const MapRow* r : all_rows)
     if (!eff || efficiency_row(*r, fs, D)) rows.push_back(r);
@@ -247,11 +260,17 @@ FitCore fit_rows(const ModelInfo& mi, const std::vector<const MapRow*>& all_rows
   // several starts.
   const double w1Q = eff ? 1.0 : 1.0 / fs.Q, w1M = eff ? 1.0 : 1.0 / fs.M;
   Solve best{{}, std::numeric_limits<double>::infinity(), 0, ""};
+  std::string why;  // of the failed starts
   for (const auto& t0 : starts) {
     Solve s = solve(mi, rows, D, fluid, t0, w1Q, w1M, o, false);
+    if (!s.usable) {
+      why += fmt::format("{}Ceres {}: {}", why.empty() ? "" : "; ", ceres::TerminationTypeToString(s.termination), s.message);
+      continue;
+    }
     if (s.cost < best.cost) best = s;
   }
-  if (!std::isfinite(best.cost)) throw std::runtime_error("the fit failed from every start: " + best.message);
+  if (!best.usable)
+    throw FitError(fmt::format("the fit failed from every one of its {} starts ({})", starts.size(), why), ceres::FAILURE);
   // Pass 2: standardise each residual kind by its RMS from pass 1.
   std::vector<double> c(mi.scales.size());
   for (std::size_t k = 0; k < c.size(); ++k) c[k] = best.theta[k] * mi.scales[k];
@@ -265,8 +284,12 @@ FitCore fit_rows(const ModelInfo& mi, const std::vector<const MapRow*>& all_rows
   const double sQ = std::max(rms(rq), 1e-9 / w1Q), sM = std::max(rms(rm), 1e-9 / w1M);
   std::unique_ptr<ceres::Problem> problem;
   Solve s2 = solve(mi, rows, D, fluid, best.theta, 1.0 / sQ, 1.0 / sM, o, true, covariance ? &problem : nullptr);
+  if (!s2.usable)
+    throw FitError(fmt::format("the standardised second pass failed (Ceres {}: {})", ceres::TerminationTypeToString(s2.termination),
+                               s2.message),
+                   s2.termination);
   FitCore out{s2.theta, std::vector<double>(mi.scales.size(), kNaN), 1.0 / sQ, 1.0 / sM, s2.cost,
-              best.iterations + s2.iterations, s2.message};
+              best.iterations + s2.iterations, s2.message, s2.termination};
   if (covariance && problem) {
     ceres::Covariance::Options co;
     co.algorithm_type = ceres::DENSE_SVD;
@@ -275,7 +298,9 @@ FitCore fit_rows(const ModelInfo& mi, const std::vector<const MapRow*>& all_rows
     ceres::Covariance cov(co);
     std::vector<std::pair<const double*, const double*>> blocks{{s2.theta.data(), s2.theta.data()}};
     // The covariance must see the same parameter pointer the problem holds.
-    if (cov.Compute(blocks, problem.get())) {
+    const bool computed = cov.Compute(blocks, problem.get());
+    s2.guard.rethrow_if_caught();
+    if (computed) {
       const int p = int(mi.scales.size());
       std::vector<double> C(p * p);
       cov.GetCovarianceBlock(s2.theta.data(), s2.theta.data(), C.data());
@@ -295,6 +320,24 @@ constexpr std::pair<ModelKind, const char*> kModelNames[] = {
     {ModelKind::constant, "constant"},     {ModelKind::wilson, "wilson"},
     {ModelKind::pourmovahed, "pourmovahed"}, {ModelKind::schloesser, "schloesser"},
     {ModelKind::mccandlish_dorey, "mccandlish_dorey"}, {ModelKind::polynomial, "polynomial"}};
+}
+
+constexpr EnumNames<RobustLoss> kRobustNames[] = {
+    {RobustLoss::none, "none"}, {RobustLoss::huber, "huber"}, {RobustLoss::cauchy, "cauchy"}};
+constexpr EnumNames<Residuals> kResidualNames[] = {{Residuals::flow_torque, "flow_torque"}, {Residuals::efficiency, "efficiency"}};
+
+RobustLoss robust_loss(const std::string& name) { return parse_enum(name, kRobustNames, "FitOptions.robust"); }
+Residuals residuals_kind(const std::string& name) { return parse_enum(name, kResidualNames, "FitOptions.residuals"); }
+const char* name_of(RobustLoss r) { return enum_name(r, kRobustNames); }
+const char* name_of(Residuals r) { return enum_name(r, kResidualNames); }
+
+void FitOptions::validate() const {
+  require_option(name_of(robust) != std::string("?"), "FitOptions.robust", double(int(robust)), "not a RobustLoss");
+  require_option(name_of(residuals) != std::string("?"), "FitOptions.residuals", double(int(residuals)), "not a Residuals kind");
+  require_option(std::isfinite(robust_scale) && robust_scale > 0, "FitOptions.robust_scale", robust_scale, "must be positive");
+  require_option(folds == 0 || (folds >= 2 && folds <= 50), "FitOptions.folds", folds, "must be 0 (none) or 2 to 50");
+  require_option(max_iterations >= 1 && max_iterations <= 100000, "FitOptions.max_iterations", max_iterations, "must be 1 to 100000");
+  require_option(order >= 1 && order <= kPolynomialMaxOrder, "FitOptions.order", order, "must be 1 to 4");
 }
 
 ModelKind model_kind(const std::string& name) {
@@ -361,6 +404,12 @@ ErrorStats error_stats(const std::vector<MapRow>& rows, const LossModel<double>&
 }
 
 FitResult fit(const EfficiencyMap& map, ModelKind kind, double D, const Fluid<double>& fluid, const FitOptions& o) {
+  o.validate();
+  require_option(std::isfinite(D) && D > 0, "fit: displacement D [m³/rad]", D, "must be positive");
+  require_option(std::isfinite(fluid.viscosity) && fluid.viscosity > 0, "fit: fluid.viscosity", fluid.viscosity, "must be positive");
+  require_option(std::isfinite(fluid.density) && fluid.density > 0, "fit: fluid.density", fluid.density, "must be positive");
+  require_option(std::isfinite(fluid.bulk_modulus) && fluid.bulk_modulus > 0, "fit: fluid.bulk_modulus", fluid.bulk_modulus,
+                 "must be positive");
   const ModelInfo mi = info(kind, o.order, D, map.rows);
   const int p = int(mi.scales.size());
   // Two residuals a row; at least two rows per coefficient and a few more for the errors.
@@ -397,6 +446,7 @@ FitResult fit(const EfficiencyMap& map, ModelKind kind, double D, const Fluid<do
   res.iterations = core.iterations;
   res.final_cost = core.cost;
   res.termination = core.message;
+  res.termination_type = core.termination;
   {
     const double n = double(map.rows.size()), k = double(p + 2);
     const double sq = res.rmse.Q_lpm * units::lpm, sm = res.rmse.M_Nm;

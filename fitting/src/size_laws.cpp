@@ -11,6 +11,8 @@
 #include <fmt/format.h>
 
 #include "hmt/csv.hpp"
+#include "hmt/input_file.hpp"
+#include "hmt/options.hpp"
 
 namespace hmt::fitting {
 
@@ -53,12 +55,12 @@ Catalogue parse_catalogue(const std::string& text, const std::string& path) {
     CatalogueEntry e{n, cell("type"), cell("manufacturer"), 0, 0, 0};
     std::transform(e.type.begin(), e.type.end(), e.type.begin(), [](unsigned char ch) { return char(std::tolower(ch)); });
     std::string bad;
-    if (e.type != "pump" && e.type != "motor") bad = fmt::format("type = '{}' is neither Pump nor Motor", cell("type"));
+    if (e.type != "pump" && e.type != "motor") bad = fmt::format("type = '{}' is neither Pump nor Motor", one_line(cell("type")));
     const std::pair<const char*, double*> nums[] = {{"displacement", &e.displacement_cm3}, {"speed", &e.speed_rpm}, {"mass", &e.mass_kg}};
     for (const auto& [k, v] : nums) {
       if (!bad.empty()) break;
-      if (!csv::parse_number(cell(k), *v)) bad = fmt::format("{} = '{}' is not a number", k, cell(k));
-      else if (!(std::isfinite(*v) && *v > 0)) bad = fmt::format("{} = {} must be positive", k, cell(k));
+      if (!csv::parse_number(cell(k), *v)) bad = fmt::format("{} = '{}' is not a number", k, one_line(cell(k)));
+      else if (!(std::isfinite(*v) && *v > 0)) bad = fmt::format("{} = {} must be positive", k, one_line(cell(k)));
     }
     if (bad.empty()) c.entries.push_back(e);
     else c.rejected.push_back({n, bad});
@@ -67,12 +69,10 @@ Catalogue parse_catalogue(const std::string& text, const std::string& path) {
   return c;
 }
 
-Catalogue read_catalogue(const std::string& path) {
-  std::ifstream f(path);
-  if (!f) throw MapError(path + ": cannot open the file");
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return parse_catalogue(ss.str(), path);
+Catalogue read_catalogue(const std::string& path, std::uintmax_t max_bytes) {
+  std::string text, why;
+  if (!read_input_file(path, "catalogue file", max_bytes, text, why)) throw MapError(why);
+  return parse_catalogue(text, path);
 }
 
 PowerLaw fit_power_law(const std::vector<double>& x, const std::vector<double>& y) {

@@ -10,11 +10,15 @@
 // bounds, from several physically scaled starts; standard errors come from
 // ceres::Covariance at the optimum. Efficiency errors are evaluated on rows whose
 // ideal flow and ideal torque are both at least 5 % of the map's largest.
+#include <stdexcept>
 #include <string>
 #include <vector>
 
+#include <ceres/types.h>
+
 #include "hmt/fitting/efficiency_map.hpp"
 #include "hmt/loss_models.hpp"
+#include "hmt/options.hpp"
 
 namespace hmt::fitting {
 
@@ -27,17 +31,35 @@ const char* model_name(ModelKind k);
 std::vector<ModelKind> all_models();
 std::vector<std::string> coefficient_names(ModelKind k, int order = 3);
 
+// Robust loss on the standardised residuals.
+enum class RobustLoss { none, huber, cauchy };
+// What the residuals are: effective flow and torque (every row), or η_v and η_hm (rows
+// with ideal flow and torque ≥ 5 % of full scale). Either way each residual kind is
+// standardised by its RMS after a first pass.
+enum class Residuals { flow_torque, efficiency };
+RobustLoss robust_loss(const std::string& name);  // "none", "huber", "cauchy"; throws OptionError
+Residuals residuals_kind(const std::string& name);  // "flow_torque", "efficiency"; throws OptionError
+const char* name_of(RobustLoss r);
+const char* name_of(Residuals r);
+
 struct FitOptions {
-  std::string robust = "none";  // "none", "huber", "cauchy": loss on the standardised residuals
-  double robust_scale = 2.0;    // in standard deviations
-  int folds = 5;                // k of the k-fold cross-validation (0: none)
+  RobustLoss robust = RobustLoss::none;
+  double robust_scale = 2.0;    // in standard deviations; > 0
+  int folds = 5;                // k of the k-fold cross-validation: 0 (none) or 2…50
   unsigned seed = 1;            // fold assignment
-  int max_iterations = 200;
+  int max_iterations = 200;     // per Ceres solve; 1…100000
   int order = 3;                // of the polynomial model (1…4)
-  // "flow_torque": residuals on effective flow and torque (all rows); "efficiency": on η_v
-  // and η_hm (rows with ideal flow and torque ≥ 5 % of full scale). Either way each
-  // residual kind is standardised by its RMS after a first pass.
-  std::string residuals = "flow_torque";
+  Residuals residuals = Residuals::flow_torque;
+  // Throws OptionError naming the field and value; fit() calls it.
+  void validate() const;
+};
+
+// A fit that could not be done: every start of a pass failed (Ceres' termination type and
+// message are kept), or a cost evaluation threw (the message says what).
+class FitError : public std::runtime_error {
+ public:
+  FitError(const std::string& what, ceres::TerminationType t) : std::runtime_error(what), termination(t) {}
+  ceres::TerminationType termination;
 };
 
 struct Coefficient {
@@ -62,9 +84,11 @@ struct FitResult {
   // torque (so k = coefficients + 2 over 2·n_points observations).
   double aic = 0, bic = 0;
   std::string termination;  // Ceres' message of the final solve
+  ceres::TerminationType termination_type = ceres::CONVERGENCE;  // of the final solve (NO_CONVERGENCE: iteration limit)
 };
 
-// Throws std::invalid_argument when too few rows remain for the model's coefficients.
+// Throws std::invalid_argument when too few rows remain for the model's coefficients,
+// OptionError for invalid options, FitError when the fit fails (never a result with cost inf).
 FitResult fit(const EfficiencyMap& map, ModelKind model, double D, const Fluid<double>& fluid, const FitOptions& o = {});
 
 // Effective flow [m³/s] and shaft torque [N·m] a loss model predicts at a map row.

@@ -8,6 +8,7 @@
 // malformed or not positive are rejected with their line number.
 // Geometric similarity predicts b = −1/3 for speed (constant piston speed) and
 // b = 1 for mass (size_scaling.hpp); the fit says how far the catalogues follow it.
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -28,7 +29,8 @@ struct Catalogue {
   std::vector<RejectedRow> rejected;
 };
 
-Catalogue read_catalogue(const std::string& path);  // throws MapError for an unreadable file or header
+// Throws MapError for an unreadable file (or one larger than max_bytes) or header.
+Catalogue read_catalogue(const std::string& path, std::uintmax_t max_bytes = 1ull << 30);
 Catalogue parse_catalogue(const std::string& text, const std::string& path);
 
 struct PowerLaw {
