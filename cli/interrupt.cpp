@@ -30,4 +30,6 @@ const std::atomic<bool>* interrupt_flag() {
   return &g_interrupted;
 }
 
+void clear_interrupt() { g_interrupted = false; }
+
 }  // namespace hmt::cli

@@ -10,5 +10,8 @@ inline constexpr int kExitInterrupted = 130;  // 128 + SIGINT, as shells report 
 
 // Installs the handler (once) and returns the flag.
 const std::atomic<bool>* interrupt_flag();
+// After an interrupted phase has stopped (a sweep's evaluation), so that writing what is
+// complete goes on; a further Ctrl-C then stops the writing at a complete record.
+void clear_interrupt();
 
 }  // namespace hmt::cli

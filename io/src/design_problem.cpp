@@ -8,6 +8,7 @@
 #include <fmt/format.h>
 
 #include "hmt/csv.hpp"
+#include "hmt/options.hpp"
 #include "hmt/design/optimise.hpp"
 #include "hmt/io/toml_reader.hpp"
 #include "hmt/units.hpp"
@@ -61,13 +62,15 @@ void read_planetary(TableReader t, design::DesignSpace& s) {
   if (planets < 2 || planets > 8) t.fail("planets", "must be 2 to 8");
   p.planets = int(planets);
   const long long pmin = t.integer("planet_teeth_min", 13);
-  if (pmin < 8) t.fail("planet_teeth_min", "must be at least 8");
+  if (pmin < 8 || pmin > 250) t.fail("planet_teeth_min", "must be 8 to 250");
   p.planet_min = int(pmin);
   const auto range = [&](const char* key, int& lo, int& hi) {
     TableReader r = t.table(key);
     const long long a = r.integer("min", 0), b = r.integer("max", 0);
     if (a < 8) r.fail("min", "a gear needs at least 8 teeth");
+    if (a > 500) r.fail("min", "more than 500 teeth is not a planetary this tool designs");
     if (b < a) r.fail("max", fmt::format("must not be below min = {}", a));
+    if (b > 500) r.fail("max", "more than 500 teeth is not a planetary this tool designs");
     lo = int(a);
     hi = int(b);
     r.done();
@@ -136,10 +139,11 @@ DutyPoint read_point(TableReader t, double default_omega_e, bool weighted) {
   return p;
 }
 
-// Duty from a CSV: columns v_kmh, F_kN and either weight or t_s (a trace: each sample
-// weighs the time to the next), optional engine_rpm and label.
-std::vector<DutyPoint> read_duty_csv(const std::string& shown, double default_omega_e) {
-  std::stringstream in(read_text_file(shown, "duty file"));
+}  // namespace
+
+std::vector<DutyPoint> parse_duty_csv(const std::string& text, const std::string& path, double default_omega_e) {
+  const std::string shown = one_line(path);
+  std::stringstream in(text);
   std::string line;
   std::vector<std::string> head;
   std::vector<DutyPoint> pts;
@@ -167,7 +171,7 @@ std::vector<DutyPoint> read_duty_csv(const std::string& shown, double default_om
       const std::string& c = cells[std::size_t(col(name))];
       double v = 0;
       if (!csv::parse_number(c, v) || !std::isfinite(v))
-        throw ProblemError(fmt::format("{}:{}: {} = '{}': not a finite number", shown, n, name, c));
+        throw ProblemError(fmt::format("{}:{}: {} = '{}': not a finite number", shown, n, name, one_line(c)));
       return v;
     };
     DutyPoint p;
@@ -195,14 +199,12 @@ std::vector<DutyPoint> read_duty_csv(const std::string& shown, double default_om
   return pts;
 }
 
-}  // namespace
-
 DesignFile parse_design_problem(const std::string& text, const std::string& path) {
   toml::table doc;
   try {
     doc = toml::parse(text, path);
   } catch (const toml::parse_error& e) {
-    throw ProblemError(fmt::format("{}:{}: {}", path, e.source().begin.line, e.description()));
+    throw ProblemError(fmt::format("{}:{}: {}", one_line(path), e.source().begin.line, one_line(e.description())));
   }
   DesignFile f;
   f.echo = to_json(doc);
@@ -254,7 +256,8 @@ DesignFile parse_design_problem(const std::string& text, const std::string& path
     if (t.has("file") == t.has("points")) t.fail_table("give the duty as points = [...] or file = \"...\"");
     if (t.has("file")) {
       const std::string name = t.string("file");
-      p.duty = read_duty_csv((dir / name).string(), w);
+      const std::string csv = (dir / name).string();
+      p.duty = parse_duty_csv(read_text_file(csv, "duty file"), csv, w);
     } else {
       for (TableReader& pt : t.tables("points")) p.duty.push_back(read_point(std::move(pt), w, true));
       if (p.duty.empty()) t.fail("points", "no duty points");

@@ -8,7 +8,9 @@
 
 #include <fmt/format.h>
 
+#include "hmt/input_file.hpp"
 #include "hmt/io/toml_reader.hpp"
+#include "hmt/options.hpp"
 #include "hmt/size_scaling.hpp"
 #include "hmt/units.hpp"
 
@@ -97,11 +99,13 @@ HydrostaticUnit<double> read_unit(TableReader r) {
     const std::string name = loss.string("file");
     loss.done();
     const std::filesystem::path path = std::filesystem::path(r.file()).parent_path() / name;
+    std::string text, why;
+    if (!read_input_file(path.string(), "loss block file", kMaxProblemFileBytes, text, why)) loss.fail("file", why);
     toml::table block;
     try {
-      block = toml::parse_file(path.string());
+      block = toml::parse(text, path.string());
     } catch (const toml::parse_error& e) {
-      loss.fail("file", fmt::format("{}:{}: {}", path.string(), e.source().begin.line, e.description()));
+      loss.fail("file", fmt::format("{}:{}: {}", one_line(path.string()), e.source().begin.line, one_line(e.description())));
     }
     u.loss_model = read_loss(TableReader(block, path.string(), ""), u.displacement);
   } else {
@@ -244,7 +248,7 @@ SteadyProblem parse_steady_problem(const std::string& text, const std::string& p
   try {
     doc = toml::parse(text, path);
   } catch (const toml::parse_error& e) {
-    throw ProblemError(fmt::format("{}:{}: {}", path, e.source().begin.line, e.description()));
+    throw ProblemError(fmt::format("{}:{}: {}", one_line(path), e.source().begin.line, one_line(e.description())));
   }
   SteadyProblem p;
   p.path = path;
@@ -261,11 +265,9 @@ SteadyProblem parse_steady_problem(const std::string& text, const std::string& p
 }
 
 std::string read_text_file(const std::string& path, const std::string& what) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw ProblemError(fmt::format("{}: cannot open the {}", path, what));
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
+  std::string text, why;
+  if (!read_input_file(path, what, kMaxProblemFileBytes, text, why)) throw ProblemError(why);
+  return text;
 }
 
 SteadyProblem load_steady_problem(const std::string& path) {

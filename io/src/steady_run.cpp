@@ -8,6 +8,7 @@
 #include <cstring>
 #include <fstream>
 #include <map>
+#include <iterator>
 #include <ostream>
 #include <sstream>
 
@@ -97,10 +98,52 @@ std::string sweep_line(const SteadyProblem& p) {
 
 }  // namespace
 
-SteadyRun run_steady(const SteadyProblem& p, const BatchOptions& o) {
+double steady_memory_bytes(Eigen::Index n) {
+  constexpr double columns = 32 + 2 + 4;  // table, v and F, inputs
+  return double(n) * columns * sizeof(double);
+}
+
+double steady_csv_bytes(Eigen::Index n) { return double(n) * 34 * 13.0; }
+
+namespace {
+constexpr Eigen::Index kChunk = Eigen::Index(1) << 17;  // points per evaluation call: cancel and progress granularity
+
+template <class Batch> Batch slice(const Batch& in, Eigen::Index b, Eigen::Index m);
+template <> ForwardBatch slice(const ForwardBatch& in, Eigen::Index b, Eigen::Index m) {
+  return {in.load, in.omega_e.segment(b, m), in.eps_1.segment(b, m), in.eps_2.segment(b, m), in.target.segment(b, m)};
+}
+template <> InverseBatch slice(const InverseBatch& in, Eigen::Index b, Eigen::Index m) {
+  return {in.load, in.omega_e.segment(b, m), in.omega_o.segment(b, m), in.target.segment(b, m)};
+}
+
+// Evaluates `in` chunk by chunk into run.points; returns the points done (a prefix).
+template <class Batch>
+Eigen::Index evaluate_chunks(const Transmission<double>& t, const Batch& in, PointTable& table, const BatchOptions& o,
+                             const std::function<void(Eigen::Index, Eigen::Index)>& progress) {
+  const Eigen::Index n = in.omega_e.size();
+  resize(table, n);
+  PointTable part;
+  Eigen::Index done = 0;
+  while (done < n) {
+    if (o.cancel && o.cancel->load()) break;
+    const Eigen::Index m = std::min(kChunk, n - done);
+    if (!evaluate(t, slice(in, done, m), part, o)) break;  // cancelled inside: the chunk is incomplete
+    for_each_field([&](const char*, Eigen::ArrayXd& dst, const Eigen::ArrayXd& src) { dst.segment(done, m) = src; }, table, part);
+    done += m;
+    if (progress) progress(done, n);
+  }
+  if (done < n)
+    for_each_field([&](const char*, Eigen::ArrayXd& col) { col.conservativeResize(done); }, table);
+  return done;
+}
+}  // namespace
+
+SteadyRun run_steady(const SteadyProblem& p, const BatchOptions& o,
+                     const std::function<void(Eigen::Index, Eigen::Index)>& progress) {
   const Sweep& s = p.sweep;
   const Eigen::Index n = s.points;
   SteadyRun run;
+  run.requested = n;
   const double target = load_target(p);
   if (s.mode == SweepMode::schedule) {
     const double s_end = s.eps_2_end < 1.0 ? 2.0 - s.eps_2_end : 1.0;
@@ -111,67 +154,96 @@ SteadyRun run_steady(const SteadyProblem& p, const BatchOptions& o) {
     in.eps_1 = sched.unaryExpr([](double x) { return schedule_eps_1(x); });
     in.eps_2 = sched.unaryExpr([](double x) { return schedule_eps_2(x); });
     in.target = Eigen::ArrayXd::Constant(n, target);
-    evaluate(p.transmission, in, run.points, o);
+    evaluate_chunks(p.transmission, in, run.points, o, progress);
   } else {
     InverseBatch in;
     in.load = load_kind(p);
     in.omega_e = Eigen::ArrayXd::Constant(n, p.engine.speed);
     in.omega_o = Eigen::ArrayXd::LinSpaced(n, s.v_start, s.v_end) * (p.vehicle.final_drive / p.vehicle.wheel_radius);
     in.target = Eigen::ArrayXd::Constant(n, target);
-    evaluate(p.transmission, in, run.points, o);
+    evaluate_chunks(p.transmission, in, run.points, o, progress);
   }
   run.v_kmh = run.points.omega_o * (p.vehicle.wheel_radius / p.vehicle.final_drive / units::kmh);
   run.F_t = run.points.M_o * (p.vehicle.final_drive / p.vehicle.wheel_radius);
   return run;
 }
 
-void write_csv(std::ostream& out, const SteadyRun& run) {
+namespace {
+// Calls progress about every 2^16 records.
+inline void tick(const std::function<void(Eigen::Index, Eigen::Index)>& progress, Eigen::Index i, Eigen::Index n) {
+  if (progress && ((i + 1) % 65536 == 0 || i + 1 == n)) progress(i + 1, n);
+}
+}  // namespace
+
+Eigen::Index write_csv(std::ostream& out, const SteadyRun& run, const ProgressFn& progress, const std::atomic<bool>* cancel) {
   const Eigen::Index n = run.points.omega_e.size();
   bool first = true;
-  if (n > 0)
-    for_each_column(run, 0, [&](const char* name, auto, auto) {
+  {
+    // The header does not depend on the row: row 0 of a table, or names alone.
+    SteadyRun header;
+    resize(header.points, 1);
+    header.v_kmh = header.F_t = Eigen::ArrayXd::Zero(1);
+    header.points.status.setConstant(0);
+    for_each_column(n > 0 ? run : header, 0, [&](const char* name, auto, auto) {
       out << (first ? "" : ",") << name;
       first = false;
     });
+  }
   out << '\n';
-  for (Eigen::Index i = 0; i < n; ++i) {
+  std::string line;
+  Eigen::Index i = 0;
+  for (; i < n; ++i) {
+    if (cancel && (i & 4095) == 0 && cancel->load()) break;
+    line.clear();
     first = true;
     for_each_column(run, i, [&](const char*, std::optional<double> v, const char* text) {
-      if (!first) out << ',';
+      if (!first) line += ',';
       first = false;
-      if (text) out << text;
-      else if (v) out << fmt::format("{:.10g}", *v);
+      if (text) line += text;
+      else if (v) fmt::format_to(std::back_inserter(line), "{:.10g}", *v);
     });
-    out << '\n';
+    line += '\n';
+    out << line;
+    tick(progress, i, n);
   }
+  return i;
 }
 
-nlohmann::json steady_json(const SteadyProblem& p, const SteadyRun& run) {
-  nlohmann::json j;
-  j["command"] = "steady";
-  j["problem"] = p.path;
-  j["name"] = p.name;
-  j["inputs"] = p.echo;
-  j["circuit"] = std::visit([](const auto& c) { return std::string(c.name); }, p.transmission.circuit);
-  j["lockup_ratio"] = std::visit([](const auto& c) { return lockup_ratio(c); }, p.transmission.circuit);
-  nlohmann::json points = nlohmann::json::array();
+Eigen::Index write_json(std::ostream& out, const SteadyProblem& p, const SteadyRun& run, const ProgressFn& progress,
+                        const std::atomic<bool>* cancel) {
+  nlohmann::json head;
+  head["command"] = "steady";
+  head["problem"] = p.path;
+  head["name"] = p.name;
+  head["inputs"] = p.echo;
+  head["circuit"] = std::visit([](const auto& c) { return std::string(c.name); }, p.transmission.circuit);
+  head["lockup_ratio"] = std::visit([](const auto& c) { return lockup_ratio(c); }, p.transmission.circuit);
   const Eigen::Index n = run.points.omega_e.size();
-  int ok = 0, unsolved = 0;
-  for (Eigen::Index i = 0; i < n; ++i) {
-    nlohmann::json r = nlohmann::json::object();
-    for_each_column(run, i, [&](const char* name, std::optional<double> v, const char* text) {
-      if (text) r[name] = text;
+  // Everything but the points, then the points one record a line, then the summary of the
+  // records written (so that it holds even when writing was interrupted).
+  std::string text = head.dump(1);
+  text.pop_back();  // the closing brace
+  out << text << ",\n \"points\": [";
+  nlohmann::json r = nlohmann::json::object();
+  Eigen::Index i = 0, ok = 0, unsolved = 0;
+  for (; i < n; ++i) {
+    if (cancel && (i & 4095) == 0 && cancel->load()) break;
+    for_each_column(run, i, [&](const char* name, std::optional<double> v, const char* t) {
+      if (t) r[name] = t;
       else if (v) r[name] = *v;
       else r[name] = nullptr;
     });
+    out << (i ? ",\n  " : "\n  ") << r.dump();
     const int st = int(run.points.status[i]);
     ok += st == status::ok;
     unsolved += (st & status::unsolved) != 0;
-    points.push_back(std::move(r));
+    tick(progress, i, n);
   }
-  j["summary"] = {{"points", n}, {"feasible", ok}, {"infeasible", n - ok - unsolved}, {"unsolved", unsolved}};
-  j["points"] = std::move(points);
-  return j;
+  const nlohmann::json summary = {{"points", i},         {"feasible", ok},
+                                  {"infeasible", i - ok - unsolved}, {"unsolved", unsolved},
+                                  {"requested", run.requested},      {"complete", i == run.requested}};
+  out << (i ? "\n ],\n" : "],\n") << " \"summary\": " << summary.dump() << "\n}\n";
+  return i;
 }
 
 std::string steady_summary(const SteadyProblem& p, const SteadyRun& run) {
@@ -200,7 +272,8 @@ std::string steady_summary(const SteadyProblem& p, const SteadyRun& run) {
   }
   std::string other;
   for (const auto& [k, c] : by_status) other += fmt::format("{}{} {}", other.empty() ? "" : ", ", c, k);
-  s += fmt::format("  points   {} evaluated, {} feasible{}{}\n\n", n, ok, other.empty() ? "" : "; ", other);
+  const std::string of = run.interrupted() ? fmt::format(" of {} (interrupted)", run.requested) : "";
+  s += fmt::format("  points   {}{} evaluated, {} feasible{}{}\n\n", n, of, ok, other.empty() ? "" : "; ", other);
 
   s += "   v km/h   F_t kN   eps_1   eps_2   dp bar   Q L/min  P_in kW  P_h/P_in     eta  regime  status\n";
   const int rows = int(std::min<Eigen::Index>(n, 11));
@@ -208,7 +281,9 @@ std::string steady_summary(const SteadyProblem& p, const SteadyRun& run) {
     const Eigen::Index i = rows > 1 ? Eigen::Index(std::llround(double(k) * double(n - 1) / double(rows - 1))) : 0;
     const int st = int(t.status[i]);
     if (st & status::unsolved) {
-      s += fmt::format("  {:>7}  {:>7}  {:6.3f}  {:6.3f}  {:>53}  {}\n", "-", "-", t.eps_1[i], t.eps_2[i], "", status_text(st));
+      const auto setting = [](double x) { return std::isfinite(x) ? fmt::format("{:6.3f}", x) : fmt::format("{:>6}", "-"); };
+      s += fmt::format("  {:>7}  {:>7}  {}  {}  {:>53}  {}\n", "-", "-", setting(t.eps_1[i]), setting(t.eps_2[i]), "",
+                       status_text(st));
       continue;
     }
     s += fmt::format("  {:7.2f}  {:7.2f}  {:6.3f}  {:6.3f}  {:7.1f}  {:8.1f}  {:7.2f}  {:8.3f}  {:6.3f}  {:>6}  {}\n",

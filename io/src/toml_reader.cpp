@@ -5,12 +5,14 @@
 
 #include <fmt/format.h>
 
+#include "hmt/options.hpp"
+
 namespace hmt::io {
 
 std::string node_text(const toml::node& n) {
   if (auto v = n.as_floating_point()) return fmt::format("{}", v->get());
   if (auto v = n.as_integer()) return fmt::format("{}", v->get());
-  if (auto v = n.as_string()) return fmt::format("\"{}\"", v->get());
+  if (auto v = n.as_string()) return hmt::quoted(v->get());
   if (auto v = n.as_boolean()) return v->get() ? "true" : "false";
   if (n.is_table()) return "{table}";
   if (n.is_array()) return "[array]";
@@ -22,7 +24,7 @@ TableReader::TableReader(const toml::table& table, std::string file, std::string
 
 std::string TableReader::where(const toml::node* n) const {
   const auto line = n ? n->source().begin.line : table_.source().begin.line;
-  return line > 0 ? fmt::format("{}:{}", file_, line) : file_;
+  return line > 0 ? fmt::format("{}:{}", one_line(file_), line) : one_line(file_);
 }
 
 bool TableReader::has(const std::string& key) const { return table_.contains(key); }
@@ -34,12 +36,12 @@ const toml::node* TableReader::get(const std::string& key) {
 
 void TableReader::fail(const std::string& key, const std::string& why) const {
   const toml::node* n = table_.get(key);
-  if (n) throw ProblemError(fmt::format("{}: {} = {}: {}", where(n), dotted(key), node_text(*n), why));
-  throw ProblemError(fmt::format("{}: {}: {}", where(nullptr), dotted(key), why));
+  if (n) throw ProblemError(fmt::format("{}: {} = {}: {}", where(n), one_line(dotted(key)), node_text(*n), one_line(why)));
+  throw ProblemError(fmt::format("{}: {}: {}", where(nullptr), one_line(dotted(key)), one_line(why)));
 }
 
 void TableReader::fail_table(const std::string& why) const {
-  throw ProblemError(fmt::format("{}: [{}]: {}", where(nullptr), prefix_.empty() ? "top level" : prefix_, why));
+  throw ProblemError(fmt::format("{}: [{}]: {}", where(nullptr), prefix_.empty() ? "top level" : one_line(prefix_), one_line(why)));
 }
 
 std::optional<double> TableReader::optional_number(const std::string& key) {
@@ -142,7 +144,7 @@ void TableReader::done() const {
   for (const auto& [k, n] : table_) {
     const std::string key(k.str());
     if (!used_.count(key))
-      throw ProblemError(fmt::format("{}: {} = {}: unknown key", where(&n), dotted(key), node_text(n)));
+      throw ProblemError(fmt::format("{}: {} = {}: unknown key", where(&n), one_line(dotted(key)), node_text(n)));
   }
 }
 

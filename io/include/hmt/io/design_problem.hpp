@@ -3,6 +3,7 @@
 // problems"); validated like steady problems: one-line ProblemError naming file,
 // line, key and value.
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -26,6 +27,10 @@ struct DesignFile {
 };
 
 DesignFile load_design_problem(const std::string& path);
+
+// A duty CSV (columns v_kmh, F_kN and either weight or t_s — a trace: each sample weighs the
+// time to the next —, optional engine_rpm and label); `path` is for messages only.
+std::vector<design::DutyPoint> parse_duty_csv(const std::string& text, const std::string& path, double default_omega_e);
 DesignFile parse_design_problem(const std::string& text, const std::string& path);
 
 }  // namespace hmt::io

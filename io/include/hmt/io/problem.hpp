@@ -6,6 +6,7 @@
 // reachable range raise ProblemError, whose message is one line:
 //   FILE:LINE: KEY = VALUE: what is wrong
 // The format is documented in README.md ("Problem files").
+#include <cstdint>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -62,7 +63,11 @@ struct SteadyProblem {
 // Reads and validates a problem file. Throws ProblemError.
 SteadyProblem load_steady_problem(const std::string& path);
 
-// The whole text of a file; ProblemError "PATH: cannot open the WHAT" when it cannot be read.
+// Problem, loss-block and duty files are read whole; larger ones are refused before reading.
+inline constexpr std::uintmax_t kMaxProblemFileBytes = 256u << 20;
+
+// The whole text of a file; ProblemError "PATH: cannot open the WHAT" when it cannot be read,
+// "PATH: is a directory, not a WHAT", … (input_file.hpp).
 std::string read_text_file(const std::string& path, const std::string& what);
 
 // Same, from the text of a file (path used in messages only).

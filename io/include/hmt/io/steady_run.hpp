@@ -1,6 +1,8 @@
 #pragma once
 // Running a steady-state problem's sweep, and its outputs: a readable summary,
 // CSV and JSON records (one per point), and gnuplot diagrams.
+#include <atomic>
+#include <functional>
 #include <iosfwd>
 #include <optional>
 #include <string>
@@ -16,16 +18,32 @@ struct SteadyRun {
   PointTable points;
   Eigen::ArrayXd v_kmh;  // vehicle speed [km/h]
   Eigen::ArrayXd F_t;    // tractive force [N]
+  Eigen::Index requested = 0;  // points of the sweep; fewer are in the table when it was interrupted
+  bool interrupted() const { return points.omega_e.size() < requested; }
 };
 
-// Evaluates the problem's sweep (schedule: forward solves; speed: inverse solves).
-SteadyRun run_steady(const SteadyProblem& p, const BatchOptions& o = {});
+// Memory a sweep of n points holds while it runs [bytes] (inputs, the table, a chunk).
+double steady_memory_bytes(Eigen::Index n);
+// Size of its CSV file [bytes], about.
+double steady_csv_bytes(Eigen::Index n);
+
+// Evaluates the problem's sweep (schedule: forward solves; speed: inverse solves) in chunks
+// of points, calling progress(done, total) after each. When o.cancel is set the sweep stops
+// after the chunk running then: the table holds the points before it (a prefix, complete).
+SteadyRun run_steady(const SteadyProblem& p, const BatchOptions& o = {},
+                     const std::function<void(Eigen::Index, Eigen::Index)>& progress = {});
 
 // The output columns, in order: the OperatingPoint fields with v_kmh and F_t
 // after omega_o... as documented in README.md. Unsolved points leave numeric
 // cells empty (CSV) or null (JSON); their status says why.
-void write_csv(std::ostream& out, const SteadyRun& run);
-nlohmann::json steady_json(const SteadyProblem& p, const SteadyRun& run);
+// Both stream record by record (no copy of the table), calling progress(done, total) now and
+// then; a set `cancel` stops them after a whole record (the JSON is still closed). They return
+// the number of records written.
+using ProgressFn = std::function<void(Eigen::Index, Eigen::Index)>;
+Eigen::Index write_csv(std::ostream& out, const SteadyRun& run, const ProgressFn& progress = {},
+                       const std::atomic<bool>* cancel = nullptr);
+Eigen::Index write_json(std::ostream& out, const SteadyProblem& p, const SteadyRun& run, const ProgressFn& progress = {},
+                        const std::atomic<bool>* cancel = nullptr);
 
 // The report printed by `hmt steady`.
 std::string steady_summary(const SteadyProblem& p, const SteadyRun& run);
