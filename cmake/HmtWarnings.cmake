@@ -4,3 +4,17 @@ target_compile_options(hmt_options INTERFACE -Wall -Wextra -Wpedantic -Wno-unuse
 if(HMT_NATIVE)
   target_compile_options(hmt_options INTERFACE -march=native)
 endif()
+
+# Sanitizer builds (scripts/sanitize.sh, scripts/tsan.sh): HMT_SANITIZE is a -fsanitize list,
+# e.g. "address,undefined" or "thread"; every finding aborts the test that made it.
+set(HMT_SANITIZE "" CACHE STRING "Sanitizers for hmtkit's own code (-fsanitize=...), e.g. address,undefined")
+if(HMT_SANITIZE)
+  set(_hmt_san -fsanitize=${HMT_SANITIZE} -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  target_compile_options(hmt_options INTERFACE ${_hmt_san})
+  target_link_options(hmt_options INTERFACE ${_hmt_san})
+endif()
+# Coverage instrumentation for the libFuzzer targets (tests/fuzz/), on top of the sanitizers.
+option(HMT_FUZZ "Build the libFuzzer targets of tests/fuzz (clang)" OFF)
+if(HMT_FUZZ)
+  target_compile_options(hmt_options INTERFACE -fsanitize=fuzzer-no-link)
+endif()

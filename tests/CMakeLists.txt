@@ -15,11 +15,15 @@ add_executable(hmt_tests
   test_readme_example.cpp
   test_fitting.cpp
   test_size_scaling.cpp
-  test_design.cpp)
-target_link_libraries(hmt_tests PRIVATE hmt_core hmt_io hmt_fitting hmt_design Catch2::Catch2 Ceres::ceres NLopt::nlopt PkgConfig::IPOPT hmt_options)
+  test_design.cpp
+  test_hardening.cpp
+  test_fuzz_regressions.cpp)
+add_subdirectory(fuzz)
+target_link_libraries(hmt_tests PRIVATE hmt_fuzz_targets hmt_core hmt_io hmt_fitting hmt_design Catch2::Catch2 Ceres::ceres NLopt::nlopt PkgConfig::IPOPT hmt_options)
 target_compile_definitions(hmt_tests PRIVATE
   HMT_BINARY="$<TARGET_FILE:hmt>"
   HMT_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-  HMT_SHARED_DATA_DIR="${HMT_SHARED_DATA_DIR}")
+  HMT_SHARED_DATA_DIR="${HMT_SHARED_DATA_DIR}"
+  HMT_FUZZ_INPUTS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/fuzz")
 add_dependencies(hmt_tests hmt)
 catch_discover_tests(hmt_tests)

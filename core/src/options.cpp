@@ -31,7 +31,7 @@ void escape_into(std::string& out, char c) {
 }
 }  // namespace
 
-std::string quoted(std::string_view s) {
+std::string quote_value(std::string_view s) {
   std::string out = "\"";
   for (char c : s) {
     if (c == '"' || c == '\\') out += '\\';

@@ -350,7 +350,7 @@ void nlopt_constraints(unsigned m, double* result, unsigned n, const double* z, 
 nlopt::algorithm algorithm_named(const std::string& name) {
   const int a = nlopt_algorithm_from_string(name.c_str());
   if (a < 0)
-    throw OptionError("solver = " + quoted("nlopt:" + name) + ": not an NLopt algorithm (e.g. GN_ISRES, LN_COBYLA, LD_SLSQP)");
+    throw OptionError("solver = " + quote_value("nlopt:" + name) + ": not an NLopt algorithm (e.g. GN_ISRES, LN_COBYLA, LD_SLSQP)");
   return nlopt::algorithm(a);
 }
 
@@ -469,7 +469,7 @@ SolverChoice SolverChoice::parse(std::string_view name) {
     (void)algorithm_named(c.algorithm);
     return c;
   }
-  throw OptionError("solver = " + quoted(name) + ": one of \"ipopt\", \"nlopt\", \"nlopt:ALGORITHM\"");
+  throw OptionError("solver = " + quote_value(name) + ": one of \"ipopt\", \"nlopt\", \"nlopt:ALGORITHM\"");
 }
 
 std::string SolverChoice::name() const {

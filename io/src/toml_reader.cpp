@@ -12,7 +12,7 @@ namespace hmt::io {
 std::string node_text(const toml::node& n) {
   if (auto v = n.as_floating_point()) return fmt::format("{}", v->get());
   if (auto v = n.as_integer()) return fmt::format("{}", v->get());
-  if (auto v = n.as_string()) return hmt::quoted(v->get());
+  if (auto v = n.as_string()) return hmt::quote_value(v->get());
   if (auto v = n.as_boolean()) return v->get() ? "true" : "false";
   if (n.is_table()) return "{table}";
   if (n.is_array()) return "[array]";

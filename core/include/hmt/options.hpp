@@ -22,7 +22,7 @@ class OptionError : public std::invalid_argument {
 // A number as people read it (%g; "inf", "nan" spelled out).
 std::string number_text(double x);
 // A string value, quoted, with control characters escaped (\n, \t, \xNN): one line.
-std::string quoted(std::string_view s);
+std::string quote_value(std::string_view s);
 // The message on one line: control characters escaped.
 std::string one_line(std::string_view s);
 
@@ -50,7 +50,7 @@ template <class E, std::size_t N> E parse_enum(std::string_view value, const Enu
     if (value == n) return v;
     list += (list.empty() ? "\"" : ", \"") + std::string(n) + "\"";
   }
-  throw OptionError(std::string(what) + " = " + quoted(value) + ": one of " + list);
+  throw OptionError(std::string(what) + " = " + quote_value(value) + ": one of " + list);
 }
 
 }  // namespace hmt

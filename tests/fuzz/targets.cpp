@@ -1,0 +1,86 @@
+#include "targets.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "hmt/design/evaluator.hpp"
+#include "hmt/fitting/efficiency_map.hpp"
+#include "hmt/fitting/size_laws.hpp"
+#include "hmt/io/design_problem.hpp"
+#include "hmt/io/steady_run.hpp"
+#include "hmt/units.hpp"
+
+namespace hmt::fuzz {
+namespace {
+
+std::string text_of(const std::uint8_t* data, std::size_t size) { return std::string(reinterpret_cast<const char*>(data), size); }
+
+// A number the model wrote must be finite or NaN (unsolved, with a status); never inf.
+void check_points(const PointTable& t) {
+  for (Eigen::Index i = 0; i < t.status.size(); ++i) {
+    const bool unsolved = int(t.status[i]) & status::unsolved;
+    if (!unsolved && !std::isfinite(t.P_loss[i])) __builtin_trap();
+  }
+}
+
+}  // namespace
+
+void steady_problem(const std::uint8_t* data, std::size_t size) {
+  io::SteadyProblem p;
+  try {
+    p = io::parse_steady_problem(text_of(data, size), HMT_FUZZ_DIR "/fuzz_steady.toml");
+  } catch (const io::ProblemError&) {
+    return;
+  }
+  p.sweep.points = std::min(p.sweep.points, 16);
+  check_points(io::run_steady(p).points);
+}
+
+void design_problem(const std::uint8_t* data, std::size_t size) {
+  io::DesignFile f;
+  try {
+    f = io::parse_design_problem(text_of(data, size), HMT_FUZZ_DIR "/fuzz_design.toml");
+  } catch (const io::ProblemError&) {
+    return;
+  }
+  const design::DesignProblem& p = f.problem;
+  if (p.duty.size() + p.req.points.size() > 64) return;
+  const design::DutyEvaluator ev(p, p.objective);
+  const std::vector<double> x = p.space.base_point();
+  const design::Evaluation e = ev.evaluate(x.data(), false);
+  if (e.solved && !std::isfinite(e.objective)) __builtin_trap();
+}
+
+void efficiency_map(const std::uint8_t* data, std::size_t size) {
+  // The unit mode from the size, so that seeds are plain map files.
+  const fitting::UnitMode mode = size % 3 == 0 ? fitting::UnitMode::pump
+                                 : size % 3 == 1 ? fitting::UnitMode::motor
+                                                 : fitting::UnitMode::automatic;
+  try {
+    const fitting::EfficiencyMap m =
+        fitting::parse_efficiency_map(text_of(data, size), "fuzz_map.csv", 28.1 * units::cm3_per_rev, mode);
+    for (const auto& r : m.rows)
+      if (!std::isfinite(r.Q) || !std::isfinite(r.M) || !std::isfinite(r.omega) || !std::isfinite(r.dp)) __builtin_trap();
+  } catch (const fitting::MapError&) {
+  }
+}
+
+void duty_csv(const std::uint8_t* data, std::size_t size) {
+  try {
+    const auto pts = io::parse_duty_csv(text_of(data, size), "fuzz_duty.csv", 2000 * units::rpm);
+    for (const auto& p : pts)
+      if (!(p.v > 0) || !std::isfinite(p.F) || !(p.weight >= 0) || !std::isfinite(p.weight)) __builtin_trap();
+  } catch (const io::ProblemError&) {
+  }
+}
+
+void catalogue(const std::uint8_t* data, std::size_t size) {
+  try {
+    const fitting::Catalogue c = fitting::parse_catalogue(text_of(data, size), "fuzz_catalogue.csv");
+    for (const auto& e : c.entries)
+      if (!(e.displacement_cm3 > 0 && e.speed_rpm > 0 && e.mass_kg > 0)) __builtin_trap();
+  } catch (const fitting::MapError&) {
+  }
+}
+
+}  // namespace hmt::fuzz

@@ -1,0 +1,40 @@
+#pragma once
+// The fuzz targets: every reader of user files, fed arbitrary bytes. Each must end in a
+// result or in the reader's own documented error (ProblemError, MapError) — never a crash,
+// a leak, undefined behaviour, a hang or another exception, which abort (libFuzzer reports
+// them). Used by the libFuzzer executables (fuzz_main.cpp, one per target) and by the
+// ordinary test that replays tests/fuzz/regressions/ and tests/fuzz/seeds/.
+#include <cstddef>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace hmt::fuzz {
+
+using Target = void (*)(const std::uint8_t* data, std::size_t size);
+
+// Steady problem files; a problem that reads is also evaluated (16 points of its sweep).
+void steady_problem(const std::uint8_t* data, std::size_t size);
+// Design problem files; one that reads has its base design evaluated (duties up to 64 points).
+void design_problem(const std::uint8_t* data, std::size_t size);
+// Problem files are read as if they were in problems/ (HMT_FUZZ_DIR), so that a seed's
+// base = "…" and duty file = "…" resolve.
+// Efficiency maps (the size modulo 3 picks --unit), duty CSVs, the catalogue CSV.
+void efficiency_map(const std::uint8_t* data, std::size_t size);
+void duty_csv(const std::uint8_t* data, std::size_t size);
+void catalogue(const std::uint8_t* data, std::size_t size);
+
+struct NamedTarget {
+  const char* name;
+  Target run;
+};
+inline const std::vector<NamedTarget>& targets() {
+  static const std::vector<NamedTarget> t = {{"steady_problem", steady_problem},
+                                             {"design_problem", design_problem},
+                                             {"efficiency_map", efficiency_map},
+                                             {"duty_csv", duty_csv},
+                                             {"catalogue", catalogue}};
+  return t;
+}
+
+}  // namespace hmt::fuzz
