@@ -11,6 +11,7 @@ endif()
 option(HMT_NATIVE "Optimise for this machine's instruction set (-march=native)" ON)
 option(HMT_BUILD_TESTS "Build the Catch2 test suite" ON)
 option(HMT_BUILD_BENCHMARKS "Build the benchmark executables" ON)
+option(HMT_THREADED_TESTS "Also build hmt_threaded_tests (the threaded tests alone, for ThreadSanitizer)" OFF)
 
 include(cmake/HmtDependencies.cmake)
 include(cmake/HmtWarnings.cmake)

@@ -126,6 +126,10 @@ int run_fit(const FitArgs& a) {
       std::cerr << "hmt fit: " << name << " " << v << ": must be a positive number\n";
       return kExitBadInput;
     }
+  if (a.folds == 1) {
+    std::cerr << "hmt fit: --folds 1: must be 0 (none) or 2 to 50\n";
+    return kExitBadInput;
+  }
   const double D = a.displacement_cm3 * units::cm3_per_rev;
   const fitting::UnitMode mode = a.unit == "pump" ? fitting::UnitMode::pump
                                  : a.unit == "motor" ? fitting::UnitMode::motor
@@ -183,14 +187,24 @@ int run_fit(const FitArgs& a) {
     j["plots"] = pngs;
     j["model"] = fitting::model_name(r.model);
     nlohmann::json c = nlohmann::json::object();
-    for (const auto& k : r.coefficients) c[k.name] = {{"value", k.value}, {"std_error", number_or_null(k.std_error)}};
+    // A null standard error always comes with the reason.
+    for (const auto& k : r.coefficients) {
+      c[k.name] = {{"value", k.value}, {"std_error", number_or_null(k.std_error)}};
+      if (!std::isfinite(k.std_error))
+        c[k.name]["std_error_status"] = k.value == 0.0 ? "not identified by the map: held at 0" : "covariance rank deficient";
+    }
     j["coefficients"] = c;
     j["rmse"] = stats_json(r.rmse);
     j["max_error"] = stats_json(r.max_error);
     j["cv_rmse"] = stats_json(r.cv_rmse);
+    j["cv_status"] = a.folds == 0                  ? "not run: --folds 0"
+                     : std::isfinite(r.cv_rmse.Q_lpm) ? fmt::format("{}-fold cross-validation", a.folds)
+                                                      : "not run: too few rows for the folds";
+    j["termination_type"] = ceres::TerminationTypeToString(r.termination_type);
     j["n_points"] = r.n_points;
     j["n_rejected"] = r.n_rejected;
     j["n_efficiency_points"] = r.n_efficiency_points;
+    if (r.n_efficiency_points == 0) j["efficiency_status"] = "no row with ideal flow and torque ≥ 5 % of full scale: efficiency errors are null";
     j["map"] = a.map;
     j["unit"] = a.unit;
     j["displacement_cm3"] = a.displacement_cm3;

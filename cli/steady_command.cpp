@@ -143,7 +143,7 @@ std::function<int()> add_steady(CLI::App& app) {
   s->add_option("--format", args->format, "Data file format: csv (always written), json (also writes JSON)")
       ->check(CLI::IsMember({"csv", "json"}));
   s->add_option("--out-dir", args->out_dir, "Folder for the outputs (created if missing)");
-  s->add_option("--threads", args->threads, "Threads for the batch evaluation (0: all cores)")->check(CLI::NonNegativeNumber);
+  s->add_option("--threads", args->threads, "Threads for the batch evaluation (0: all cores)")->check(CLI::Range(0, BatchOptions::kMaxThreads));
   s->add_flag("--no-plot{false}", args->plot, "Do not draw the gnuplot diagrams");
   s->add_flag("--quiet", args->quiet, "Print nothing on success");
   return [args] { return run_steady_command(*args); };

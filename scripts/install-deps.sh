@@ -1,6 +1,9 @@
 #!/usr/bin/env bash
 # Installs exactly what hmtkit needs to build, test and plot, from Debian packages.
 # Idempotent: packages already present are not touched; apt-get runs only when something is missing.
+#   install-deps.sh               the build, the tests, the plots
+#   install-deps.sh --sanitizers  also clang 14 with its sanitizer runtimes and libFuzzer
+#                                 (scripts/sanitize.sh, scripts/fuzz.sh, scripts/tsan.sh; CI)
 set -euo pipefail
 
 packages=(
@@ -9,6 +12,12 @@ packages=(
   libcli11-dev libtomlplusplus-dev nlohmann-json3-dev libfmt-dev
   gnuplot-nox
 )
+for arg in "$@"; do
+  case "$arg" in
+    --sanitizers) packages+=(clang-14 libclang-rt-14-dev libfuzzer-14-dev) ;;
+    *) echo "install-deps: unknown option $arg (--sanitizers)" >&2; exit 2 ;;
+  esac
+done
 
 missing=()
 for p in "${packages[@]}"; do

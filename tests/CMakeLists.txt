@@ -27,3 +27,10 @@ target_compile_definitions(hmt_tests PRIVATE
   HMT_FUZZ_INPUTS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/fuzz")
 add_dependencies(hmt_tests hmt)
 catch_discover_tests(hmt_tests)
+
+# The threaded tests alone (batch evaluation, thread pool, cancellation): what
+# scripts/tsan.sh builds and runs under ThreadSanitizer without the rest of the suite.
+if(HMT_THREADED_TESTS)
+  add_executable(hmt_threaded_tests main.cpp test_batch.cpp test_hardening.cpp)
+  target_link_libraries(hmt_threaded_tests PRIVATE hmt_core Catch2::Catch2 hmt_options)
+endif()

@@ -526,3 +526,168 @@ TEST_CASE("Every shipped design problem: Ipopt and NLopt reach the same optimum,
   }
   CHECK(n >= 6);
 }
+
+namespace {
+// Every number token of a JSON text: none may be NaN or infinite (JSON has neither).
+bool has_non_finite_token(const std::string& text) {
+  return std::regex_search(text, std::regex(R"((^|[^A-Za-z_"])(nan|NaN|-?inf|-?Infinity)([^A-Za-z_"]|$))"));
+}
+Run hmt_env(const std::string& env, const std::string& args) {
+  const std::string cmd = env + " " + std::string(HMT_BINARY) + " " + args + " 2>&1";
+  std::FILE* p = popen(cmd.c_str(), "r");
+  std::string out;
+  char buf[4096];
+  while (p && std::fgets(buf, sizeof buf, p)) out += buf;
+  const int st = p ? pclose(p) : -1;
+  return {WIFEXITED(st) ? WEXITSTATUS(st) : -1, out};
+}
+int lines(const std::string& s) { return int(std::count(s.begin(), s.end(), '\n')); }
+}  // namespace
+
+TEST_CASE("Bad input anywhere: one-line messages, directories, devices, sizes, unwritable outputs", "[cli][errors]") {
+  // A value with a newline is echoed escaped: the message stays on one line.
+  {
+    const fs::path f = write("newline.toml", variant("", "colour = \"red\\nand blue\""));
+    const Run r = hmt("steady " + f.string() + " --no-plot");
+    CHECK(r.code == 2);
+    CHECK(lines(r.out) == 1);
+    CHECK(r.out.find("colour = \"red\\nand blue\": unknown key") != std::string::npos);
+  }
+  // A directory or a device given as the file says so.
+  {
+    const Run r = hmt("steady " + temp_dir().string() + " --no-plot");
+    CHECK(r.code == 2);
+    CHECK(r.out == "hmt steady: " + temp_dir().string() + ": is a directory, not a problem file\n");
+    const Run d = hmt("optimise /dev/zero --no-plot");
+    CHECK(d.code == 2);
+    CHECK(d.out == "hmt optimise: /dev/zero: is not a regular file (a device or a pipe), not a design problem file\n");
+    const Run m = hmt("fit " + temp_dir().string() + " --model wilson --unit pump --displacement-cm3 28 --no-plot");
+    CHECK(m.code == 2);
+    CHECK(m.out.find(": is a directory, not a map file") != std::string::npos);
+    // A loss block file that is a device.
+    const Run l = hmt("steady " +
+                      write("device_loss.toml", variant("model = \"constant\"\neta_v = 0.9\neta_hm = 0.9", "file = \"/dev/zero\"")).string() +
+                      " --no-plot");
+    CHECK(l.code == 2);
+    CHECK(lines(l.out) == 1);
+    CHECK(l.out.find("pump.loss.file = \"/dev/zero\": /dev/zero: is not a regular file") != std::string::npos);
+  }
+  // Option ranges print readable bounds.
+  {
+    const Run r = hmt("steady x.toml --threads -1");
+    CHECK(r.code == 2);
+    CHECK(r.out == "hmt: --threads: Value -1 not in range 0 to 1024\n");
+    CHECK(r.out.find("e+308") == std::string::npos);
+  }
+  // A file that cannot be written: exit 1 with the path.
+  {
+    const fs::path f = write("good_unwritable.toml", kValid);
+    const fs::path file_as_dir = write("not_a_dir", "x");
+    const Run r = hmt("steady " + f.string() + " --no-plot --out-dir " + file_as_dir.string());
+    CHECK(r.code == 1);
+    CHECK(r.out == "hmt steady: --out-dir " + file_as_dir.string() + ": cannot create the output folder\n");
+    const Run o = hmt("optimise " + write("design_unwritable.toml", kDesign).string() + " --no-plot --quiet --out-dir " +
+                      file_as_dir.string());
+    CHECK(o.code == 1);
+    CHECK(o.out.find(file_as_dir.string()) != std::string::npos);
+  }
+  // A sweep larger than the memory there is: refused with its size before anything is allocated.
+  {
+    const fs::path f = write("huge.toml", variant("points = 11", "points = 10000000"));
+    const Run r = hmt_env("HMT_MEMORY_LIMIT_MB=100", "steady " + f.string() + " --no-plot");
+    CHECK(r.code == 2);
+    CHECK(lines(r.out) == 1);
+    CHECK(r.out.find("sweep.points = 10000000: the sweep needs 3.0 GB of memory, 100 MB are available") != std::string::npos);
+    // A map file larger than a quarter of it.
+    const fs::path big = write("big_map.csv", "speed_rpm,dp_bar,eps,Q_lpm,M_Nm\n" + std::string(40'000'000, '#') + "\n");
+    const Run m = hmt_env("HMT_MEMORY_LIMIT_MB=100", "fit " + big.string() + " --model wilson --unit pump --displacement-cm3 28 --no-plot");
+    CHECK(m.code == 2);
+    CHECK(m.out.find(big.string() + ": 40 MB is more than the 25 MB this machine's memory allows for a map file") != std::string::npos);
+    fs::remove(big);
+  }
+}
+
+
+TEST_CASE("hmt fit on a map of extreme cells names the rows and the reason, and no solver log reaches the terminal", "[cli][fit][errors]") {
+  std::string text = "speed_rpm,dp_bar,eps,Q_lpm,M_Nm\n";
+  for (int rpm : {500, 1000, 1500, 2000, 2500})
+    for (int bar : {50, 100, 200, 300}) text += std::to_string(rpm) + "," + std::to_string(bar) + ",1," + std::to_string(rpm * 0.027) + ",0\n";
+  text += "1e300,100,1,27,40\n-1e308,1e308,1,nan,inf\n";
+  const fs::path f = write("extreme_map.csv", text);
+  const Run r = hmt("fit " + f.string() + " --model wilson --unit pump --displacement-cm3 28 --no-plot --residuals efficiency");
+  INFO(r.out);
+  CHECK(r.code == 1);
+  CHECK(r.out.find(f.string() + ":22: rejected: speed_rpm = 1e300 outside the physical range [-60000, 60000]") != std::string::npos);
+  CHECK(r.out.find(f.string() + ":23: rejected:") != std::string::npos);
+  CHECK(r.out.find("the fit failed from every one of its 3 starts (Ceres FAILURE: Residual and Jacobian evaluation failed.)") !=
+        std::string::npos);
+  CHECK(r.out.find("20 rows have a measured flow or torque of 0, so their efficiencies are infinite (lines 2, 3, 4, 5, 6, …)") !=
+        std::string::npos);
+  // Nothing of Ceres' own logging.
+  CHECK(r.out.find("WARNING") == std::string::npos);
+  CHECK(r.out.find(".cc:") == std::string::npos);
+  CHECK(lines(r.out) == 3);
+}
+
+TEST_CASE("No JSON output holds a NaN or infinite token, and every null comes with a status", "[cli][errors]") {
+  const fs::path out = temp_dir() / "json_tokens";
+  std::vector<std::string> texts;
+  // A steady sweep with a singular point (all its numbers null, status "singular").
+  REQUIRE(hmt("steady " + std::string(HMT_SOURCE_DIR) + "/problems/thesis_output_coupled.toml --format json --no-plot --quiet --out-dir " +
+              out.string()).code == 0);
+  const std::string steady = read(out / "thesis_output_coupled.json");
+  const nlohmann::json js = nlohmann::json::parse(steady);
+  REQUIRE(js["points"][0]["status"] == "singular");
+  CHECK(js["points"][0]["dp"].is_null());
+  for (const auto& p : js["points"])
+    for (const auto& [k, v] : p.items())
+      if (v.is_null()) CHECK(p["status"] != "ok");
+  texts.push_back(steady);
+  // An infeasible design problem (objective of unsolved points null, status infeasible).
+  const Run o = hmt("optimise " + write("design_tokens.toml", variant_design("dp_max_bar = 420", "dp_max_bar = 50")).string() +
+                    " --format json --no-plot --out-dir " + out.string());
+  CHECK(o.code == 3);
+  texts.push_back(o.out.substr(o.out.find('{')));
+  // A fit without cross-validation (null errors with cv_status).
+  const std::string map = std::string(HMT_SHARED_DATA_DIR) + "/efficiency-maps/a6vm28_4q_map.csv";
+  if (fs::exists(map)) {
+    const Run f = hmt("fit " + map + " --model polynomial --order 1 --unit auto --displacement-cm3 28.1 --folds 0 --format json --no-plot");
+    REQUIRE(f.code == 0);
+    const std::string t = f.out.substr(f.out.find('{'));
+    const nlohmann::json jf = nlohmann::json::parse(t);
+    CHECK(jf["cv_rmse"]["eta_total"].is_null());
+    CHECK(jf["cv_status"] == "not run: --folds 0");
+    for (const auto& [k, c] : jf["coefficients"].items())
+      if (c["std_error"].is_null()) CHECK(c.contains("std_error_status"));
+    texts.push_back(t);
+  }
+  for (const auto& t : texts) CHECK_FALSE(has_non_finite_token(t));
+}
+
+TEST_CASE("The same input and thread count give byte-identical CSV and JSON", "[cli][determinism]") {
+  const std::string problem = std::string(HMT_SOURCE_DIR) + "/problems/output_coupled_speed_sweep.toml";
+  std::string csv[2], json[2], opt[2], fit[2];
+  for (int k = 0; k < 2; ++k) {
+    const fs::path out = temp_dir() / ("determinism_" + std::to_string(k));
+    REQUIRE(hmt("steady " + problem + " --format json --threads 2 --no-plot --quiet --out-dir " + out.string()).code == 0);
+    csv[k] = read(out / "output_coupled_speed_sweep.csv");
+    json[k] = read(out / "output_coupled_speed_sweep.json");
+    const Run o = hmt("optimise " + write("design_det.toml", kDesign).string() + " --starts 2 --format json --no-plot --quiet --out-dir " +
+                      out.string());
+    REQUIRE(o.code == 0);
+    nlohmann::json j = nlohmann::json::parse(o.out);
+    j.erase("wall_s");  // the one field that is a measurement of the machine
+    opt[k] = j.dump();
+    const std::string map = std::string(HMT_SHARED_DATA_DIR) + "/efficiency-maps/a6vm28_4q_map.csv";
+    if (fs::exists(map)) {
+      const Run f = hmt("fit " + map + " --model pourmovahed --unit auto --displacement-cm3 28.1 --format json --no-plot");
+      REQUIRE(f.code == 0);
+      fit[k] = f.out;
+    }
+  }
+  CHECK(csv[0].size() > 1000);
+  CHECK(csv[0] == csv[1]);
+  CHECK(json[0] == json[1]);
+  CHECK(opt[0] == opt[1]);
+  CHECK(fit[0] == fit[1]);
+}

@@ -264,13 +264,27 @@ FitCore fit_rows(const ModelInfo& mi, const std::vector<const MapRow*>& all_rows
   for (const auto& t0 : starts) {
     Solve s = solve(mi, rows, D, fluid, t0, w1Q, w1M, o, false);
     if (!s.usable) {
-      why += fmt::format("{}Ceres {}: {}", why.empty() ? "" : "; ", ceres::TerminationTypeToString(s.termination), s.message);
+      const std::string w = fmt::format("Ceres {}: {}", ceres::TerminationTypeToString(s.termination), s.message);
+      if (why.find(w) == std::string::npos) why += (why.empty() ? "" : "; ") + w;
       continue;
     }
     if (s.cost < best.cost) best = s;
   }
-  if (!best.usable)
-    throw FitError(fmt::format("the fit failed from every one of its {} starts ({})", starts.size(), why), ceres::FAILURE);
+  if (!best.usable) {
+    // Say what is known of the cause: rows whose efficiencies are infinite.
+    std::string lines;
+    int zero = 0;
+    if (eff)
+      for (const MapRow* r : rows)
+        if (r->Q == 0.0 || r->M == 0.0) {
+          if (++zero <= 5) lines += fmt::format("{}{}", lines.empty() ? "" : ", ", r->line);
+        }
+    const std::string hint = zero ? fmt::format("; {} rows have a measured flow or torque of 0, so their efficiencies are "
+                                                "infinite (lines {}{})",
+                                                zero, lines, zero > 5 ? ", …" : "")
+                                  : "";
+    throw FitError(fmt::format("the fit failed from every one of its {} starts ({}){}", starts.size(), why, hint), ceres::FAILURE);
+  }
   // Pass 2: standardise each residual kind by its RMS from pass 1.
   std::vector<double> c(mi.scales.size());
   for (std::size_t k = 0; k < c.size(); ++k) c[k] = best.theta[k] * mi.scales[k];
