@@ -2,3 +2,4 @@
 add_library(hmt_fitting src/efficiency_map.cpp src/fit.cpp src/size_laws.cpp src/ceres_guard.cpp src/solver_logging.cpp)
 target_include_directories(hmt_fitting PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(hmt_fitting PUBLIC hmt_core Ceres::ceres PRIVATE fmt::fmt hmt_options)
+hmt_fuzz_instrument(hmt_fitting)

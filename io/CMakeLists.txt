@@ -9,3 +9,4 @@ target_include_directories(hmt_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(hmt_io
   PUBLIC hmt_core hmt_design nlohmann_json::nlohmann_json tomlplusplus::tomlplusplus
   PRIVATE fmt::fmt hmt_options)
+hmt_fuzz_instrument(hmt_io)

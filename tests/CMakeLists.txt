@@ -25,6 +25,9 @@ target_compile_definitions(hmt_tests PRIVATE
   HMT_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   HMT_SHARED_DATA_DIR="${HMT_SHARED_DATA_DIR}"
   HMT_FUZZ_INPUTS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/fuzz")
+if(HMT_SANITIZE)
+  target_compile_definitions(hmt_tests PRIVATE HMT_SANITIZED=1)
+endif()
 add_dependencies(hmt_tests hmt)
 catch_discover_tests(hmt_tests)
 

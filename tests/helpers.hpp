@@ -8,6 +8,14 @@
 
 namespace hmt::test {
 
+// Sanitizer builds (scripts/sanitize.sh, HMT_SANITIZED) run the four longest tests on fewer
+// cases — the same code paths, under a minute each instead of several.
+#ifdef HMT_SANITIZED
+inline constexpr bool kSanitized = true;
+#else
+inline constexpr bool kSanitized = false;
+#endif
+
 inline double rel_err(double a, double b, double scale = 0.0) {
   return std::abs(a - b) / std::max({std::abs(a), std::abs(b), scale, 1e-300});
 }

@@ -16,13 +16,21 @@ namespace fs = std::filesystem;
 
 namespace {
 
+// Sanitizer builds run the longest tests on fewer cases (as helpers.hpp says).
+#ifdef HMT_SANITIZED
+constexpr bool kSanitized = true;
+#else
+constexpr bool kSanitized = false;
+#endif
+
 struct Run {
   int code;
   std::string out;  // stdout and stderr
 };
 
-Run hmt(const std::string& args) {
-  const std::string cmd = std::string(HMT_BINARY) + " " + args + " 2>&1";
+// `hmt ARGS` with `env` (variable assignments, or empty) before it; stdout and stderr together.
+Run hmt_env(const std::string& env, const std::string& args) {
+  const std::string cmd = env + " " + std::string(HMT_BINARY) + " " + args + " 2>&1";
   std::FILE* p = popen(cmd.c_str(), "r");
   std::string out;
   char buf[4096];
@@ -30,6 +38,8 @@ Run hmt(const std::string& args) {
   const int st = p ? pclose(p) : -1;
   return {WIFEXITED(st) ? WEXITSTATUS(st) : -1, out};
 }
+
+Run hmt(const std::string& args) { return hmt_env("", args); }
 
 fs::path temp_dir() {
   static const fs::path d = [] {
@@ -233,8 +243,10 @@ TEST_CASE("hmt fit writes the JSON contract and its block drives hmt steady", "[
     return;
   }
   const fs::path plots = temp_dir() / "fit_plots";
+  // Sanitizer builds: two folds and an order-1 polynomial in the comparison (the same code paths).
+  const std::string quick = kSanitized ? " --folds 2 --order 1" : "";
   const Run r = hmt("fit " + map + " --model pourmovahed --unit auto --displacement-cm3 28.1 --format json --compare --out-dir " +
-                    plots.string());
+                    plots.string() + quick);
   REQUIRE(r.code == 0);
   const auto brace = r.out.find('{');
   REQUIRE(brace != std::string::npos);
@@ -508,6 +520,8 @@ TEST_CASE("Every shipped design problem: Ipopt and NLopt reach the same optimum,
   for (const auto& e : fs::directory_iterator(fs::path(HMT_SOURCE_DIR) / "problems")) {
     const std::string name = e.path().filename().string();
     if (name.size() < 12 || name.substr(name.size() - 12) != "_design.toml") continue;
+    // Sanitizer builds: two of them (the same code paths).
+    if (kSanitized && name != "thesis_output_coupled_design.toml" && name != "wheel_loader_design.toml") continue;
     ++n;
     double obj[2];
     for (int k = 0; k < 2; ++k) {
@@ -524,22 +538,13 @@ TEST_CASE("Every shipped design problem: Ipopt and NLopt reach the same optimum,
     INFO(name);
     CHECK(obj[0] == Approx(obj[1]).epsilon(1e-4));  // stated tolerance: 1e-4 relative
   }
-  CHECK(n >= 6);
+  CHECK(n >= (kSanitized ? 2 : 6));
 }
 
 namespace {
 // Every number token of a JSON text: none may be NaN or infinite (JSON has neither).
 bool has_non_finite_token(const std::string& text) {
   return std::regex_search(text, std::regex(R"((^|[^A-Za-z_"])(nan|NaN|-?inf|-?Infinity)([^A-Za-z_"]|$))"));
-}
-Run hmt_env(const std::string& env, const std::string& args) {
-  const std::string cmd = env + " " + std::string(HMT_BINARY) + " " + args + " 2>&1";
-  std::FILE* p = popen(cmd.c_str(), "r");
-  std::string out;
-  char buf[4096];
-  while (p && std::fgets(buf, sizeof buf, p)) out += buf;
-  const int st = p ? pclose(p) : -1;
-  return {WIFEXITED(st) ? WEXITSTATUS(st) : -1, out};
 }
 int lines(const std::string& s) { return int(std::count(s.begin(), s.end(), '\n')); }
 }  // namespace

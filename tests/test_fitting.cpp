@@ -11,6 +11,7 @@
 #include <random>
 #include <sstream>
 
+#include "helpers.hpp"
 #include "hmt/fitting/ceres_guard.hpp"
 #include "hmt/fitting/fit.hpp"
 #include "hmt/hydrostatic_unit.hpp"
@@ -195,9 +196,14 @@ TEST_CASE("The public A6VM four-quadrant map is fitted within the stated error",
     WARN("skipped: " << path << " not found (CI always has ../shared/data)");
     return;
   }
-  const EfficiencyMap map = read_efficiency_map(path, 28.1 * units::cm3_per_rev, UnitMode::automatic);
+  EfficiencyMap map = read_efficiency_map(path, 28.1 * units::cm3_per_rev, UnitMode::automatic);
   CHECK(map.rows.size() == 1763);
   CHECK(map.rejected.empty());
+  if (test::kSanitized) {  // every 4th row: the thresholds below hold with room on the subsample
+    std::vector<MapRow> some;
+    for (std::size_t i = 0; i < map.rows.size(); i += 4) some.push_back(map.rows[i]);
+    map.rows = some;
+  }
   // Measured (README): Pourmovahed η_total RMSE 0.0390, Wilson 0.0426, constant 0.197.
   // The thresholds are twice those.
   const FitResult p = fit(map, ModelKind::pourmovahed, 28.1 * units::cm3_per_rev, kFluid);

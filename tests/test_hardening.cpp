@@ -5,6 +5,7 @@
 #include <atomic>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <stdexcept>
 
 #include "helpers.hpp"
@@ -90,7 +91,7 @@ TEST_CASE("Values in messages are quoted and escaped: one line", "[options][erro
   CHECK(quote_value("a\nb\"c\\") == "\"a\\nb\\\"c\\\\\"");
   CHECK(quote_value(std::string("\x1b[2J\t", 5)) == "\"\\x1b[2J\\t\"");
   CHECK(one_line("first\nsecond\n") == "first\\nsecond");
-  CHECK(number_text(1.8e308 * 10) == "inf");
+  CHECK(number_text(std::numeric_limits<double>::infinity()) == "inf");
   CHECK(number_text(0.25) == "0.25");
   enum class Colour { red, green };
   constexpr EnumNames<Colour> names[] = {{Colour::red, "red"}, {Colour::green, "green"}};

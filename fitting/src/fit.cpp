@@ -177,8 +177,8 @@ struct RowCost {
 
 struct Solve {
   std::vector<double> theta;
-  double cost;
-  int iterations;
+  double cost = std::numeric_limits<double>::infinity();
+  int iterations = 0;
   std::string message;
   ceres::TerminationType termination = ceres::FAILURE;
   bool usable = false;
@@ -189,7 +189,8 @@ struct Solve {
 Solve solve(const ModelInfo& mi, const std::vector<const MapRow*>& rows, double D, const Fluid<double>& fluid,
             const std::vector<double>& theta0, double wQ, double wM, const FitOptions& o, bool robust,
             std::unique_ptr<ceres::Problem>* keep = nullptr) {
-  Solve s{theta0, 0, 0, ""};
+  Solve s;
+  s.theta = theta0;
   const CeresGuard& guard = s.guard;
   auto problem = std::make_unique<ceres::Problem>();
   for (const MapRow* r : rows) {
@@ -259,7 +260,7 @@ FitCore fit_rows(const ModelInfo& mi, const std::vector<const MapRow*>& all_rows
   // Pass 1: flow and torque residuals as fractions of full scale (efficiencies as they are),
   // several starts.
   const double w1Q = eff ? 1.0 : 1.0 / fs.Q, w1M = eff ? 1.0 : 1.0 / fs.M;
-  Solve best{{}, std::numeric_limits<double>::infinity(), 0, ""};
+  Solve best;
   std::string why;  // of the failed starts
   for (const auto& t0 : starts) {
     Solve s = solve(mi, rows, D, fluid, t0, w1Q, w1M, o, false);

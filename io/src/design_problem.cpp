@@ -192,8 +192,11 @@ std::vector<DutyPoint> parse_duty_csv(const std::string& text, const std::string
     pts.push_back(p);
   }
   if (!t.empty()) {
-    for (std::size_t i = 0; i < pts.size(); ++i)
+    for (std::size_t i = 0; i < pts.size(); ++i) {
       pts[i].weight = i + 1 < t.size() ? t[i + 1] - t[i] : (pts.size() > 1 ? t[i] - t[i - 1] : 1.0);
+      if (!std::isfinite(pts[i].weight))
+        throw ProblemError(fmt::format("{}: t_s = {:g}: the time step after it is not a finite number of seconds", shown, t[i]));
+    }
   }
   if (pts.empty()) throw ProblemError(fmt::format("{}: no duty points", shown));
   return pts;
@@ -265,6 +268,7 @@ DesignFile parse_design_problem(const std::string& text, const std::string& path
     double total = 0;
     for (const auto& x : p.duty) total += x.weight;
     if (!(total > 0)) t.fail_table("the duty weights add up to zero");
+    if (!std::isfinite(total)) t.fail_table("the duty weights add up to more than a double holds");
     t.done();
   }
   design::Requirements& r = p.req;
@@ -325,7 +329,8 @@ DesignFile parse_design_problem(const std::string& text, const std::string& path
     const long long starts = o.integer("starts", 1), seed = o.integer("seed", 1), maxe = o.integer("max_evaluations", 0);
     if (starts < 1 || starts > 1000) o.fail("starts", "must be 1 to 1000");
     if (seed < 0) o.fail("seed", "must not be negative");
-    if (maxe < 0) o.fail("max_evaluations", "must not be negative");
+    if (maxe < 0 || maxe > 100000000) o.fail("max_evaluations", "must be 0 (the solver's default) to 100000000");
+    if (seed > 4294967295LL) o.fail("seed", "must be below 2^32");
     f.solver.starts = int(starts);
     f.solver.seed = unsigned(seed);
     f.solver.max_evaluations = int(maxe);

@@ -4,6 +4,7 @@ add_library(hmt_fuzz_targets STATIC targets.cpp)
 target_link_libraries(hmt_fuzz_targets PUBLIC hmt_io hmt_fitting hmt_design hmt_core PRIVATE hmt_options)
 target_include_directories(hmt_fuzz_targets PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(hmt_fuzz_targets PRIVATE HMT_FUZZ_DIR="${PROJECT_SOURCE_DIR}/problems")
+hmt_fuzz_instrument(hmt_fuzz_targets)
 
 if(HMT_FUZZ)
   foreach(t steady_problem design_problem efficiency_map duty_csv catalogue)

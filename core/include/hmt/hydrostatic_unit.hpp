@@ -45,8 +45,15 @@ struct SignSmoothing {
   double omega = 0.0;
   double dp = 0.0;
 };
-template <class V> HMT_INLINE V loss_sign(const V& x, double width) {
-  if (width == 0.0) return num::sgn(x);
+//
+// The exact sign counts |x| ≤ `still` as zero: a unit at standstill (or at zero pressure) has
+// an undetermined static friction (leakage), and which side of zero the round-off of ω puts a
+// standing unit on must not decide a Coulomb torque of either sign. The bands are far below
+// anything measurable: 1e-9 rad/s (1e-8 rpm) and 1e-6 Pa.
+inline constexpr double kStandstillSpeed = 1e-9;  // [rad/s]
+inline constexpr double kZeroPressure = 1e-6;     // [Pa]
+template <class V> HMT_INLINE V loss_sign(const V& x, double width, double still) {
+  if (width == 0.0) return num::select(num::le(V(num::abs(x)), num::constant<V>(still)), num::constant<V>(0.0), num::sgn(x));
   return V(x / num::sqrt(V(x * x + width * width)));
 }
 
@@ -56,7 +63,7 @@ HMT_INLINE UnitState<V> unit_state(const B& bound_loss, const P& D, const E& eps
   const LossMagnitudes<V> l = loss(bound_loss, eps, omega, dp, is_pumping<role>(eps, omega, dp));
   const E eD = eps * D;
   const V q_ideal = eD * omega, m_ideal = eD * dp;
-  const V sp = loss_sign(dp, smooth.dp), sw = loss_sign(omega, smooth.omega);
+  const V sp = loss_sign(dp, smooth.dp, kZeroPressure), sw = loss_sign(omega, smooth.omega, kStandstillSpeed);
   if constexpr (role == UnitRole::primary)
     return {V(q_ideal - l.Q * sp), V(m_ideal + l.M * sw), l.Q, l.M};
   else

@@ -15,7 +15,15 @@
 
 namespace hmt {
 
+// Forced inlining of the kernels (the hot loops depend on it). Sanitizer builds define
+// HMT_NO_FORCE_INLINE: instrumenting the fully inlined kernels is what makes them compile slowly.
+#ifdef HMT_NO_FORCE_INLINE
+#define HMT_INLINE inline
+#define HMT_INLINE_LAMBDA
+#else
 #define HMT_INLINE [[gnu::always_inline]] inline
+#define HMT_INLINE_LAMBDA __attribute__((always_inline))
+#endif
 
 inline constexpr int kLanes = 8;
 

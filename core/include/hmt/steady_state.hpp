@@ -190,7 +190,7 @@ template <class Circuit, class B1, class B2, class P> struct SteadyStateKernel {
         break;
       }
     }
-    const auto residual = [&](const D& x, const D& p) __attribute__((always_inline)) {
+    const auto residual = [&](const D& x, const D& p) HMT_INLINE_LAMBDA {
       const CircuitState<D> st = circuit_state(circuit, loss_1, loss_2, D_1, D_2, D(w_e), x, e_1, e_2, p, options.sign_smoothing);
       const D r1 = st.unit_1.Q - st.unit_2.Q;
       const D r2 = load == Load::output_torque ? D(st.M_o - target)
@@ -263,7 +263,7 @@ template <class Circuit, class B1, class B2, class P> struct SteadyStateKernel {
   // Residual of the inverse solve in (s, Δp): flow balance and the load (notes §3).
   template <class V> auto inverse_residual(const V& w_e, const V& w_o, Load load, const V& target) const {
     using D = num::Dual<V>;
-    return [=, this](const D& s, const D& p) __attribute__((always_inline)) {
+    return [=, this](const D& s, const D& p) HMT_INLINE_LAMBDA {
       const CircuitState<D> st =
           circuit_state(circuit, loss_1, loss_2, D_1, D_2, D(w_e), D(w_o), schedule_eps_1(s, options.schedule_rounding),
                         schedule_eps_2(s, options.schedule_rounding), p, options.sign_smoothing);
@@ -333,11 +333,11 @@ template <class Circuit, class B1, class B2, class P> struct SteadyStateKernel {
     const V adp = num::abs(n.p);
     // Loss powers with the signs the unit applied (|x| when the signs are exact).
     const SignSmoothing& sm = options.sign_smoothing;
-    const V pdp = V(n.p * loss_sign(n.p, sm.dp));
+    const V pdp = V(n.p * loss_sign(n.p, sm.dp, kZeroPressure));
     op.L_leak_1 = st.unit_1.Q_loss * pdp;
-    op.L_torque_1 = st.unit_1.M_loss * V(st.omega_1 * loss_sign(st.omega_1, sm.omega));
+    op.L_torque_1 = st.unit_1.M_loss * V(st.omega_1 * loss_sign(st.omega_1, sm.omega, kStandstillSpeed));
     op.L_leak_2 = st.unit_2.Q_loss * pdp;
-    op.L_torque_2 = st.unit_2.M_loss * V(st.omega_2 * loss_sign(st.omega_2, sm.omega));
+    op.L_torque_2 = st.unit_2.M_loss * V(st.omega_2 * loss_sign(st.omega_2, sm.omega, kStandstillSpeed));
     op.L_gear_1 = st.L_gear_1;
     op.L_gear_2 = st.L_gear_2;
     op.L_mech = st.L_mech;
