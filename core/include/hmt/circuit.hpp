@@ -59,13 +59,20 @@ void validate(const OutputCoupled<double>& c);
 void validate(const InputCoupled<double>& c);
 
 // ---- gear path with mesh efficiency (same speed coordinate on both sides) ----
+// The direction of power flow picks η or 1/η. A path at standstill (|ω| ≤ kStandstillSpeed,
+// hydrostatic_unit.hpp) counts as driven forward, as at ω = 0 exactly, so that round-off in ω
+// of a standing path does not choose between η and 1/η.
+template <class V> HMT_INLINE num::mask_t<V> forward_flow(const V& T, const V& omega) {
+  return num::mask_or(num::ge(V(T * omega), num::constant<V>(0.0)),
+                      num::le(V(num::abs(omega)), num::constant<V>(kStandstillSpeed)));
+}
 // Torque delivered out of the path when T_in is delivered into it.
 template <class V, class P> HMT_INLINE V mesh_out(const V& T_in, const V& omega, const P& eta) {
-  return num::select(num::ge(V(T_in * omega), num::constant<V>(0.0)), V(T_in * eta), V(T_in / eta));
+  return num::select(forward_flow(T_in, omega), V(T_in * eta), V(T_in / eta));
 }
 // Torque that must be delivered into the path for T_out to come out.
 template <class V, class P> HMT_INLINE V mesh_in(const V& T_out, const V& omega, const P& eta) {
-  return num::select(num::ge(V(T_out * omega), num::constant<V>(0.0)), V(T_out / eta), V(T_out * eta));
+  return num::select(forward_flow(T_out, omega), V(T_out / eta), V(T_out * eta));
 }
 
 // ---- kinematics ----
