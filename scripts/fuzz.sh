@@ -37,7 +37,8 @@ seed() {  # TARGET CORPUS
   case "$t" in
     steady_problem|design_problem) cp -n problems/*.toml "$c"/ ;;
     duty_csv) cp -n problems/*.csv "$c"/ ;;
-    efficiency_map) [ -d "$shared/efficiency-maps" ] && find "$shared/efficiency-maps" -name '*map*.csv' -size -200k -exec cp -n {} "$c"/ \; ;;
+    # the public maps cut to their first 16 kB: a whole 100 kB map is slow to run and no richer
+    efficiency_map) [ -d "$shared/efficiency-maps" ] && for m in "$shared"/efficiency-maps/*map*.csv; do [ -f "$c/$(basename "$m")" ] || head -c 16000 "$m" >"$c/$(basename "$m")"; done ;;
     catalogue) [ -d "$shared/efficiency-maps" ] && find "$shared/efficiency-maps" -name '*catalogue*.csv' -exec cp -n {} "$c"/ \; ;;
   esac
   return 0

@@ -38,16 +38,16 @@ bool parallel_for(std::size_t n, int threads, std::size_t grain, F&& f, const st
   const auto run = [&](std::size_t c0, std::size_t c1) {
     for (std::size_t c = c0; c < c1; ++c) {
       if (stopped()) return;
-      f(c * grain, std::min(n, (c + 1) * grain));
+      try {
+        f(c * grain, std::min(n, (c + 1) * grain));
+      } catch (...) {
+        failed = true;  // at once, before the exception leaves this thread
+        throw;
+      }
     }
   };
   if (t <= 1) {
-    try {
-      run(0, blocks);
-    } catch (...) {
-      failed = true;
-      throw;
-    }
+    run(0, blocks);
     return !stopped();
   }
   std::vector<std::thread> pool;
@@ -60,7 +60,6 @@ bool parallel_for(std::size_t n, int threads, std::size_t grain, F&& f, const st
         run(c0, c1);
       } catch (...) {
         errors[k] = std::current_exception();
-        failed = true;
       }
     });
   }
