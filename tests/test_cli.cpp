@@ -452,7 +452,7 @@ TEST_CASE("hmt optimise writes the JSON contract, and Ipopt and NLopt agree", "[
   double objective[2];
   int k = 0;
   for (const char* solver : {"ipopt", "nlopt:LD_SLSQP"}) {
-    const Run r = hmt("optimise " + f.string() + " --solver " + solver + " --seed 3 --starts 2 --format json --no-plot --out-dir " +
+    const Run r = hmt("optimise " + f.string() + " --solver " + solver + " --seed 3 --starts 2 --format json --quiet --no-plot --out-dir " +
                       (temp_dir() / "design_out").string());
     INFO(r.out);
     REQUIRE(r.code == 0);

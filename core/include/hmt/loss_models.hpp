@@ -33,15 +33,12 @@ template <class V> struct LossMagnitudes {
 };
 
 // ---- lossless ----
+// Bound as a physical model with every coefficient zero (below): one kernel type fewer for
+// every circuit and unit pairing, which is a third of the kernels every solving translation
+// unit instantiates; the losses are exactly zero either way.
 struct Lossless {
   static constexpr std::string_view name = "lossless";
 };
-struct LosslessBound {};
-template <class P> LosslessBound bind(const Lossless&, const P&, const Fluid<P>&) { return {}; }
-template <class E, class V>
-HMT_INLINE LossMagnitudes<V> loss(const LosslessBound&, const E&, const V&, const V&, const num::mask_t<V>&) {
-  return {num::constant<V>(0.0), num::constant<V>(0.0)};
-}
 
 // ---- constant volumetric and hydro-mechanical efficiency (ISO 4409 definitions) ----
 // The losses are set so that the unit shows exactly η_v and η_hm in either mode:
@@ -118,6 +115,11 @@ HMT_INLINE LossMagnitudes<V> loss(const PhysicalBound<P>& b, const E& eps, const
   if (b.has_turbulent) Q = Q + b.turbulent * num::sqrt(adp);
   const V M = aw * (b.viscous + aw * (b.hydro_0 + ae * b.hydro_eps)) + adp * b.coulomb + b.constant;
   return {Q, M};
+}
+
+template <class P> PhysicalBound<P> bind(const Lossless&, const P&, const Fluid<P>&) {
+  const P z = num::constant<P>(0.0);
+  return {z, z, z, z, z, z, z, z, z, false};
 }
 
 // Wilson with the Pourmovahed extension (Pourmovahed et al. 1992). Exactly the
