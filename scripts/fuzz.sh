@@ -3,7 +3,7 @@
 # on corpora seeded from problems/, tests/fuzz/seeds/, tests/fuzz/regressions/ and the public
 # maps in ../shared/data (read from there; the corpora live in build-asan/fuzz/, never in the repo).
 #
-#   scripts/fuzz.sh [--seconds N | --runs N] [--jobs J] [TARGET ...]
+#   scripts/fuzz.sh [--seconds N | --runs N] [--jobs J] [--max-len BYTES] [TARGET ...]
 #
 # Default: 60 s per target, two targets at a time (CI). The long run: --runs 1000000.
 # Each input may take 10 s and 2 GB at most. A crash, leak, undefined behaviour, timeout or
@@ -13,12 +13,14 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 limit=(-max_total_time=60)
 jobs=2
+max_len=65536
 targets=()
 while [ $# -gt 0 ]; do
   case "$1" in
     --seconds) limit=(-max_total_time="$2"); shift 2 ;;
     --runs) limit=(-runs="$2"); shift 2 ;;
     --jobs) jobs="$2"; shift 2 ;;
+    --max-len) max_len="$2"; shift 2 ;;
     -*) echo "fuzz.sh: unknown option $1" >&2; exit 2 ;;
     *) targets+=("$1"); shift ;;
   esac
@@ -51,7 +53,7 @@ run() {  # TARGET
   # The problem files name their base machine and duty files relative to problems/.
   local rc=0
   ( cd problems && ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 \
-      ../build-asan/tests/fuzz/fuzz_"$t" "${limit[@]}" -timeout=10 -rss_limit_mb=2048 -max_len=65536 \
+      ../build-asan/tests/fuzz/fuzz_"$t" "${limit[@]}" -timeout=10 -rss_limit_mb=2048 -max_len="$max_len" \
       -print_final_stats=1 -artifact_prefix="../$f/" "../$c" ) >"$log" 2>&1 || rc=$?
   local runs
   runs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$log" | grep -o '[0-9]*$' || echo "?")
