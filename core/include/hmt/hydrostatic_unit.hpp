@@ -53,7 +53,11 @@ struct SignSmoothing {
 inline constexpr double kStandstillSpeed = 1e-9;  // [rad/s]
 inline constexpr double kZeroPressure = 1e-6;     // [Pa]
 template <class V> HMT_INLINE V loss_sign(const V& x, double width, double still) {
-  if (width == 0.0) return num::select(num::le(V(num::abs(x)), num::constant<V>(still)), num::constant<V>(0.0), num::sgn(x));
+  if (width == 0.0) {
+    // sgn with the dead band: the same two comparisons as a plain sgn.
+    const V one = num::constant<V>(1.0), band = num::constant<V>(still);
+    return num::select(num::gt(x, band), one, num::select(num::lt(x, V(-band)), V(-one), num::constant<V>(0.0)));
+  }
   return V(x / num::sqrt(V(x * x + width * width)));
 }
 
