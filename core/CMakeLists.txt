@@ -5,9 +5,12 @@ add_library(hmt_core
   src/steady_state.cpp
   src/batch.cpp
   src/options.cpp
-  src/input_file.cpp)
+  src/input_file.cpp
+  src/piecewise_linear.cpp
+  src/dynamics.cpp
+  src/simulation.cpp)
 target_include_directories(hmt_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(hmt_core PUBLIC Eigen3::Eigen Threads::Threads PRIVATE hmt_options)
+target_link_libraries(hmt_core PUBLIC Eigen3::Eigen Threads::Threads PRIVATE hmt_options fmt::fmt)
 target_compile_features(hmt_core PUBLIC cxx_std_20)
 # sqrt on lanes vectorises only when it need not set errno.
 target_compile_options(hmt_core PUBLIC -fno-math-errno)

@@ -17,7 +17,8 @@ add_executable(hmt_tests
   test_size_scaling.cpp
   test_design.cpp
   test_hardening.cpp
-  test_fuzz_regressions.cpp)
+  test_fuzz_regressions.cpp
+  test_dynamics.cpp)
 add_subdirectory(fuzz)
 target_link_libraries(hmt_tests PRIVATE hmt_fuzz_targets hmt_core hmt_io hmt_fitting hmt_design Catch2::Catch2 Ceres::ceres NLopt::nlopt PkgConfig::IPOPT hmt_options)
 target_compile_definitions(hmt_tests PRIVATE

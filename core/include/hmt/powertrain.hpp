@@ -1,0 +1,331 @@
+#pragma once
+// The dynamic powertrain (notes §4, thesis chapter 6) as one system of ODEs, for either
+// circuit, every loss model and any scalar: engine with governor, the power split circuit
+// (circuit.hpp) with the loop pressure as a state, final drive, wheel, tyre and vehicle.
+//
+// States x (kStates):
+//   ω_e   engine speed          ω_o   transmission output speed    v   vehicle speed
+//   Δp    loop pressure         ε_1, ε_2  actual unit settings     z   governor integral
+//   z_v   driver integral (trace following)
+// Mechanics by virtual work on the two shaft coordinates q = (ω_e, ω_o): every inertia J_k
+// turns at ω_k = a_k·ω_e + b_k·ω_o (unit speeds, planetary members, wheel, and with rolling
+// without slip the vehicle's mass at r_w/i_fr), so the kinetic energy is ½qᵀMq with the
+// lossless reduced mass matrix M = Σ J_k·(a_k, b_k)ᵀ(a_k, b_k), and
+//   M·dq/dt = (T_engine − M_acc − M_e,  M_o − M_load)
+// where M_e, M_o are the torques the circuit takes and delivers at (ω_e, ω_o, ε, Δp) with
+// its gear paths' efficiencies by the direction of power flow (circuit_state), and M_load
+// the torque the final drive needs to hold the wheel's loads. Inertial torques pass the
+// gears without mesh loss: the mesh losses act on the load torques, as in the steady model.
+// Loop pressure, actuators, governor: hydraulic_loop.hpp, engine.hpp.
+//
+// Energy: every loss and every external work is a rate (kQuadratures) integrated with the
+// states, so that over any run
+//   E_engine = Δ(kinetic) + Δ(hydraulic) + W_load + W_draft + W_grade + Σ losses
+// holds up to the integrator's error (the audit of simulation.hpp reports the residual).
+#include <array>
+#include <cmath>
+#include <limits>
+
+#include "hmt/circuit.hpp"
+#include "hmt/engine.hpp"
+#include "hmt/hydraulic_loop.hpp"
+#include "hmt/piecewise_linear.hpp"
+#include "hmt/steady_state.hpp"
+#include "hmt/vehicle.hpp"
+
+namespace hmt {
+
+namespace state {
+inline constexpr int omega_e = 0, omega_o = 1, v = 2, dp = 3, eps_1 = 4, eps_2 = 5, governor = 6, driver = 7;
+}
+inline constexpr int kStates = 8;
+
+// The integrated energies [J] (and a few other integrals), in this order.
+namespace energy {
+enum : int {
+  engine,          // ∫ max(T_e·ω_e, 0): what the engine delivers at its crank
+  engine_motoring, // ∫ max(−T_e·ω_e, 0): absorbed by the dragging engine (a loss)
+  accessories,
+  pump_leakage, pump_torque, motor_leakage, motor_torque,
+  gear_1, gear_2, mech_path, relief_valve,
+  final_drive, wheel_friction, brakes, tyre_slip, rolling, aero, vehicle_viscous,
+  work_load, work_draft, work_grade,  // external work (grade: potential energy gained)
+  trans_in,        // ∫ max(M_e·ω_e, 0)   into the transmission from the engine
+  trans_back,      // ∫ max(−M_o·ω_o, 0)  into the transmission from the wheels
+  trans_out,       // ∫ max(M_o·ω_o, 0)   out of the transmission to the final drive
+  fuel,            // [kg]
+  distance,        // ∫ v [m]
+  count
+};
+}
+inline constexpr int kQuadratures = energy::count;
+// Names of the loss entries (energy::engine_motoring … vehicle_viscous) as reported.
+const char* energy_name(int k);
+inline constexpr int kFirstLoss = energy::engine_motoring, kLastLoss = energy::vehicle_viscous;
+inline constexpr bool is_transmission_loss(int k) { return k >= energy::pump_leakage && k <= energy::relief_valve; }
+
+// Inertias besides the engine's [kg·m²]. Planetary members are reduced with the thesis
+// layout (circuit.hpp member_speeds: sun on the engine, carrier to the output, ring geared
+// to unit 1 (output coupled) or unit 2 (input coupled)); they need the stationary ratio.
+struct Inertias {
+  double unit_1 = 0, unit_2 = 0, output = 0;
+  double sun = 0, ring = 0, carrier = 0;
+  double planetary_ratio = 0;  // i0 = R/S; 0 when no member inertia is given
+  void validate() const;
+};
+
+// What the commands are at one instant: unit settings, engine set speed, external load,
+// grade, brake fraction. Given by schedules or computed by a driver from the state.
+template <class V> struct Commands {
+  V eps_1, eps_2;  // wanted settings, [−1, 1]
+  V omega_set;     // engine set speed [rad/s]
+  V load_force;    // F_load [N], against the direction of travel
+  V grade;         // tan θ (rise over run)
+  V brake;         // fraction of the brake torque, [0, 1]
+  V driver_rate;   // dz_v/dt of the driver's integral (0 without a driver)
+};
+
+// Everything the powertrain shows at one instant, for the time series.
+template <class V> struct Signals {
+  V T_engine, u_fuel, M_acc;
+  V omega_1, omega_2, M_1, M_2, Q_1, Q_2, Q_relief;
+  V M_e, M_o, P_in, P_out, P_h, eta;
+  V omega_w, F_t, F_resist, F_brake, slip;
+  V eps_1_cmd, eps_2_cmd, omega_set, load_force, grade, brake;
+};
+
+template <class Circuit, class B1, class B2, class P> struct Powertrain {
+  Circuit circuit;
+  B1 loss_1;
+  B2 loss_2;
+  P D_1, D_2;  // [m³/rad]
+  EngineDynamics engine;
+  Inertias inertias;
+  VehicleDynamics vehicle;
+  LoopDynamics loop;
+  double bulk_modulus;
+  Actuator actuator_1, actuator_2;
+  SignSmoothing smoothing{0.1, 1e3};  // unit friction and leakage signs: 0.1 rad/s, 0.01 bar
+  // Reduced mass matrix entries M_ee, M_eo, M_oo (set by reduce()).
+  P m_ee{}, m_eo{}, m_oo{};
+
+  // Reduces the inertias onto (ω_e, ω_o) (call after setting the parameters).
+  void reduce();
+
+  // The rates dx/dt and dq/dt (dq may be null) at time t in state x under commands c.
+  // sig (may be null) receives the signals.
+  template <class V>
+  HMT_INLINE void rates(const V* x, const Commands<V>& c, V* dx, V* dq, Signals<V>* sig = nullptr) const {
+    using num::constant;
+    const V zero = constant<V>(0.0), one = constant<V>(1.0);
+    const V w_e = x[state::omega_e], w_o = x[state::omega_o], v = x[state::v], dp = x[state::dp];
+    const V e_1 = actuator_1.ideal() ? c.eps_1 : x[state::eps_1];
+    const V e_2 = actuator_2.ideal() ? c.eps_2 : x[state::eps_2];
+
+    // Engine, governor, accessories.
+    const V u_raw = engine.governor_raw(w_e, c.omega_set, x[state::governor]);
+    const V u = num::clamp(u_raw, zero, one);
+    const V T_e = engine.torque(w_e, u);
+    const V M_acc = V(engine.accessory_torque(w_e) * vehicle.sign(V(w_e * 0.01)));
+
+    // The circuit at the current speeds, settings and pressure.
+    const CircuitState<V> st = circuit_state(circuit, loss_1, loss_2, D_1, D_2, w_e, w_o, e_1, e_2, dp, smoothing);
+    const V Q_r = loop.relief_flow(dp);
+
+    // Wheel and vehicle.
+    const double i_fr = vehicle.final_drive, r_w = vehicle.wheel_radius;
+    const V w_w = V(w_o / i_fr);
+    const V v_r = V(w_w * r_w);
+    const V cos_t = V(one / num::sqrt(V(one + c.grade * c.grade))), sin_t = V(c.grade * cos_t);
+    const V s_v = vehicle.sign(v);
+    const V F_roll = V(vehicle.rolling_resistance * vehicle.mass * kGravity * cos_t * s_v);
+    const V F_aero = V(0.5 * vehicle.air_density * vehicle.cd_a * v * num::abs(v));
+    const V F_visc = V(vehicle.viscous * v);
+    const V F_grade = V(vehicle.mass * kGravity * sin_t);
+    const V F_draft = vehicle.draft_force(v);
+    const V F_resist = F_roll + F_aero + F_visc + F_grade + c.load_force + F_draft;
+    const V s_w = vehicle.sign(v_r);
+    const V M_wfric = V(vehicle.wheel_viscous * w_w + vehicle.wheel_coulomb * s_w);
+    const V M_brake = V(vehicle.brake_torque_max * c.brake * s_w);
+    V F_t;
+    if (vehicle.tyre.slip) F_t = vehicle.tyre_force(v_r, v);
+    else F_t = F_resist;  // rolling without slip: the tyre carries the resistances, inertia is in M
+    const V T_wheel = V(F_t * r_w + M_wfric + M_brake);  // torque the wheel shaft must be supplied
+    const V M_load = mesh_in(V(T_wheel / i_fr), w_o, vehicle.final_drive_efficiency);
+
+    // Shaft accelerations: M·dq/dt = G.
+    const V G_e = V(T_e - M_acc - st.M_e), G_o = V(st.M_o - M_load);
+    const P det = m_ee * m_oo - m_eo * m_eo;
+    const V dw_e = V(V(m_oo * G_e - m_eo * G_o) / det);
+    const V dw_o = V(V(m_ee * G_o - m_eo * G_e) / det);
+    dx[state::omega_e] = dw_e;
+    dx[state::omega_o] = dw_o;
+    if (vehicle.tyre.slip) dx[state::v] = V(V(F_t - F_resist) / vehicle.mass);
+    else dx[state::v] = V(dw_o * (r_w / i_fr));
+    dx[state::dp] = V(V(st.unit_1.Q - st.unit_2.Q - Q_r) * (bulk_modulus / loop.line_volume));
+    dx[state::eps_1] = actuator_1.rate(x[state::eps_1], c.eps_1);
+    dx[state::eps_2] = actuator_2.rate(x[state::eps_2], c.eps_2);
+    dx[state::governor] = engine.governor_rate(w_e, c.omega_set, u_raw, u);
+    dx[state::driver] = c.driver_rate;
+
+    const V P_in = V(st.M_e * w_e), P_out = V(st.M_o * w_o);
+    if (dq) {
+      const V P_e = V(T_e * w_e);
+      const SignSmoothing& sm = smoothing;
+      const V pdp = V(dp * loss_sign(dp, sm.dp, kZeroPressure));
+      dq[energy::engine] = num::max(P_e, zero);
+      dq[energy::engine_motoring] = num::max(V(-P_e), zero);
+      dq[energy::accessories] = V(M_acc * w_e);
+      dq[energy::pump_leakage] = V(st.unit_1.Q_loss * pdp);
+      dq[energy::pump_torque] = V(st.unit_1.M_loss * V(st.omega_1 * loss_sign(st.omega_1, sm.omega, kStandstillSpeed)));
+      dq[energy::motor_leakage] = V(st.unit_2.Q_loss * pdp);
+      dq[energy::motor_torque] = V(st.unit_2.M_loss * V(st.omega_2 * loss_sign(st.omega_2, sm.omega, kStandstillSpeed)));
+      dq[energy::gear_1] = st.L_gear_1;
+      dq[energy::gear_2] = st.L_gear_2;
+      dq[energy::mech_path] = st.L_mech;
+      dq[energy::relief_valve] = V(Q_r * dp);
+      dq[energy::final_drive] = V(V(M_load - T_wheel / i_fr) * w_o);
+      dq[energy::wheel_friction] = V(M_wfric * w_w);
+      dq[energy::brakes] = V(M_brake * w_w);
+      dq[energy::tyre_slip] = vehicle.tyre.slip ? V(F_t * V(v_r - v)) : zero;
+      dq[energy::rolling] = V(F_roll * v);
+      dq[energy::aero] = V(F_aero * v);
+      dq[energy::vehicle_viscous] = V(F_visc * v);
+      dq[energy::work_load] = V(c.load_force * v);
+      dq[energy::work_draft] = V(F_draft * v);
+      dq[energy::work_grade] = V(F_grade * v);
+      dq[energy::trans_in] = num::max(P_in, zero);
+      dq[energy::trans_back] = num::max(V(-P_out), zero);
+      dq[energy::trans_out] = num::max(P_out, zero);
+      dq[energy::fuel] = engine.fuel_rate(w_e, T_e);
+      dq[energy::distance] = v;
+    }
+    if (sig) {
+      Signals<V>& s = *sig;
+      s.T_engine = T_e;
+      s.u_fuel = u;
+      s.M_acc = M_acc;
+      s.omega_1 = st.omega_1;
+      s.omega_2 = st.omega_2;
+      s.M_1 = st.unit_1.M;
+      s.M_2 = st.unit_2.M;
+      s.Q_1 = st.unit_1.Q;
+      s.Q_2 = st.unit_2.Q;
+      s.Q_relief = Q_r;
+      s.M_e = st.M_e;
+      s.M_o = st.M_o;
+      s.P_in = P_in;
+      s.P_out = P_out;
+      s.P_h = V(dp * st.unit_1.Q);
+      s.eta = num::select(num::gt(P_in, zero), V(num::max(P_out, zero) / P_in),
+                          num::select(num::lt(P_out, zero), V(num::max(V(-P_in), zero) / V(-P_out)), zero));
+      s.omega_w = w_w;
+      s.F_t = F_t;
+      s.F_resist = F_resist;
+      s.F_brake = V(M_brake / r_w);
+      s.slip = vehicle.tyre.slip ? V(V(v_r - v) / V(num::abs(v) + vehicle.tyre.e)) : zero;
+      s.eps_1_cmd = c.eps_1;
+      s.eps_2_cmd = c.eps_2;
+      s.omega_set = c.omega_set;
+      s.load_force = c.load_force;
+      s.grade = c.grade;
+      s.brake = c.brake;
+    }
+  }
+
+  // The torque the output shaft must supply to hold the vehicle at speed v [m/s] against its
+  // resistances, with no acceleration (the load of a steady operating point).
+  template <class V> V steady_load_torque(const V& v, const Commands<V>& c) const {
+    const V one = num::constant<V>(1.0);
+    const double i_fr = vehicle.final_drive, r_w = vehicle.wheel_radius;
+    const V cos_t = V(one / num::sqrt(V(one + c.grade * c.grade))), sin_t = V(c.grade * cos_t);
+    const V F = V(vehicle.rolling_resistance * vehicle.mass * kGravity * cos_t * vehicle.sign(v) +
+                  0.5 * vehicle.air_density * vehicle.cd_a * v * num::abs(v) + vehicle.viscous * v +
+                  vehicle.mass * kGravity * sin_t + c.load_force + vehicle.draft_force(v));
+    const V w_w = V(v / r_w), s_w = vehicle.sign(v);
+    const V T_wheel = V(F * r_w + vehicle.wheel_viscous * w_w + vehicle.wheel_coulomb * s_w +
+                        vehicle.brake_torque_max * c.brake * s_w);
+    return mesh_in(V(T_wheel / i_fr), V(w_w * i_fr), vehicle.final_drive_efficiency);
+  }
+
+  // Kinetic energy of the state [J] (shafts, wheel, vehicle) and the loop's stored energy.
+  template <class V> V kinetic_energy(const V* x) const {
+    const V w_e = x[state::omega_e], w_o = x[state::omega_o];
+    V T = V(0.5 * V(m_ee * w_e * w_e + 2.0 * m_eo * w_e * w_o + m_oo * w_o * w_o));
+    if (vehicle.tyre.slip) T = T + 0.5 * vehicle.mass * x[state::v] * x[state::v];
+    return T;
+  }
+  template <class V> V hydraulic_energy(const V* x) const {
+    return V(0.5 * loop.line_volume / bulk_modulus * x[state::dp] * x[state::dp]);
+  }
+};
+
+// Coefficients (a_k, b_k) of one inertia's speed ω_k = a_k·ω_e + b_k·ω_o.
+template <class P> struct SpeedMap { P a, b; };
+
+template <class Circuit, class B1, class B2, class P> void Powertrain<Circuit, B1, B2, P>::reduce() {
+  const P zero = num::constant<P>(0.0), one = num::constant<P>(1.0);
+  m_ee = num::constant<P>(engine.inertia);
+  m_eo = zero;
+  m_oo = num::constant<P>(inertias.output);
+  const auto add = [&](double J, const P& a, const P& b) {
+    if (J == 0.0) return;
+    m_ee = m_ee + J * a * a;
+    m_eo = m_eo + J * a * b;
+    m_oo = m_oo + J * b * b;
+  };
+  // Unit speeds are linear in (ω_e, ω_o): their coefficients are the speeds at the unit vectors.
+  const UnitSpeeds<P> ue = unit_speeds(circuit, one, zero), uo = unit_speeds(circuit, zero, one);
+  add(inertias.unit_1, ue.omega_1, uo.omega_1);
+  add(inertias.unit_2, ue.omega_2, uo.omega_2);
+  if (inertias.planetary_ratio > 0.0) {
+    const double i = inertias.planetary_ratio;
+    // member_speeds takes the unit speed of the member's unit: unit 1 (OC) or unit 2 (IC).
+    const auto members = [&](const P& w_e, const P& w_o, const UnitSpeeds<P>& u) {
+      if constexpr (requires { circuit.k_mp; }) return member_speeds(circuit, i, w_e, u.omega_1, w_o);
+      else return member_speeds(circuit, i, w_e, u.omega_2, w_o);
+    };
+    const MemberSpeeds<P> me = members(one, zero, ue), mo = members(zero, one, uo);
+    add(inertias.sun, me.sun, mo.sun);
+    add(inertias.ring, me.ring, mo.ring);
+    add(inertias.carrier, me.carrier, mo.carrier);
+  }
+  const double i_fr = vehicle.final_drive, r_w = vehicle.wheel_radius;
+  add(vehicle.wheel_inertia, zero, P(one / i_fr));
+  if (!vehicle.tyre.slip) add(vehicle.mass * r_w * r_w, zero, P(one / i_fr));
+}
+
+}  // namespace hmt
+
+namespace hmt {
+
+// The machine of a dynamic run as data: the steady transmission plus what moves it.
+template <class P> struct PowertrainSpec {
+  Transmission<P> transmission;
+  EngineDynamics engine;
+  Inertias inertias;
+  VehicleDynamics vehicle;
+  LoopDynamics loop;
+  Actuator actuator_1, actuator_2;
+  SignSmoothing smoothing{0.1, 1e3};
+  void validate() const;  // throws OptionError / std::invalid_argument naming the field
+};
+
+// Calls f(powertrain) with the powertrain bound for this spec's circuit and loss models
+// (one dispatch per run, none per step), as with_kernel does for the steady solve.
+template <class P, class F> decltype(auto) with_powertrain(const PowertrainSpec<P>& s, F&& f) {
+  const Transmission<P>& t = s.transmission;
+  return std::visit(
+      [&](const auto& circuit, const auto& m1, const auto& m2) -> decltype(auto) {
+        auto b1 = bind(m1, t.unit_1.displacement, t.fluid);
+        auto b2 = bind(m2, t.unit_2.displacement, t.fluid);
+        using PT = Powertrain<std::decay_t<decltype(circuit)>, std::decay_t<decltype(b1)>, std::decay_t<decltype(b2)>, P>;
+        PT pt{circuit, b1, b2, t.unit_1.displacement, t.unit_2.displacement, s.engine, s.inertias, s.vehicle, s.loop,
+              num::to_double(t.fluid.bulk_modulus), s.actuator_1, s.actuator_2, s.smoothing};
+        pt.reduce();
+        return f(pt);
+      },
+      t.circuit, t.unit_1.loss_model, t.unit_2.loss_model);
+}
+
+}  // namespace hmt

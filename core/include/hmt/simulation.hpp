@@ -1,0 +1,292 @@
+#pragma once
+// Time simulation of the dynamic powertrain (powertrain.hpp) over a work cycle
+// (work_cycle.hpp) with TR-BDF2 (tr_bdf2.hpp) at a fixed step, and the energy audit.
+//
+// Templated on the scalar: double for runs, ceres::Jet for exact gradients of cycle
+// totals with respect to the design (the Jets go through every step). The run returns
+// the totals and, at every output interval, a row of the time series.
+#include <atomic>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "hmt/options.hpp"
+#include "hmt/powertrain.hpp"
+#include "hmt/steady_state.hpp"
+#include "hmt/tr_bdf2.hpp"
+#include "hmt/work_cycle.hpp"
+
+namespace hmt {
+
+inline constexpr double kInfinity = std::numeric_limits<double>::infinity();
+
+struct SimulationOptions {
+  IntegratorOptions integrator{};
+  double output_interval = 0.1;   // [s], a whole number of steps; 0: no time series
+  std::function<void(double)> progress;  // called with the fraction done (about 100 times a run)
+  const std::atomic<bool>* cancel = nullptr;
+  void validate() const;  // throws OptionError
+};
+
+// The time-series columns, in order: name with its unit, and the SI value of one unit
+// (a row holds SI values; a writer divides by `unit`).
+struct SeriesColumn {
+  std::string name;
+  double unit;
+};
+std::vector<SeriesColumn> series_columns();
+std::string integration_failure_message(double t, double h, int halvings);
+
+enum class SimulationStatus { ok, integrator_failure, interrupted };
+const char* to_string(SimulationStatus s);
+
+// Totals of a run (SI). E[k] are the integrals of powertrain.hpp's energy list.
+template <class V> struct CycleTotals {
+  double t_end = 0;
+  std::array<V, kQuadratures> E{};
+  V kinetic_start{}, kinetic_end{}, hydraulic_start{}, hydraulic_end{};
+  V loss_total{}, loss_transmission{};
+  V residual{};          // E_engine − (ΔKE + ΔE_hyd + W + Σ losses)
+  V eta_cycle{};         // 1 − transmission losses / energy into the transmission (from either end)
+  V speed_error_sq{};    // ∫ (v − v_ref)² dt (trace only)
+  V trace_distance{};    // ∫ v_ref dt
+  double dp_max = 0, omega_1_max = 0, omega_2_max = 0, relief_flow_max = 0;  // at step ends
+  double speed_error_max = 0;  // [m/s]
+  double omega_e_min = 0;
+};
+
+template <class V> struct SimulationResult {
+  SimulationStatus status = SimulationStatus::ok;
+  std::string message;  // what failed, and when
+  CycleTotals<V> totals;
+  IntegratorStats stats;
+  std::vector<SeriesColumn> columns;  // of the time series
+  std::vector<double> rows;          // row-major, columns.size() per row
+  bool ok() const { return status == SimulationStatus::ok; }
+};
+
+
+
+// The commands of a cycle at time t in state y.
+template <class PT, class V> Commands<V> cycle_commands(const PT& pt, const WorkCycle& c, double t, const V* y) {
+  using num::constant;
+  Commands<V> m;
+  const Schedules& s = c.schedules;
+  m.omega_set = constant<V>(s.engine_speed(t));
+  m.load_force = constant<V>(s.load_force(t));
+  m.grade = constant<V>(s.grade(t));
+  m.driver_rate = constant<V>(0.0);
+  if (!c.trace) {
+    m.eps_1 = constant<V>(s.eps_1(t));
+    m.eps_2 = constant<V>(s.eps_2(t));
+    m.brake = constant<V>(s.brake(t));
+    return m;
+  }
+  const Driver& d = c.driver;
+  const double v_ref = c.trace->speed(t);
+  const V err = V(v_ref - y[state::v]);
+  // Lossless feed-forward at the set engine speed (see work_cycle.hpp).
+  const double i_fr = pt.vehicle.final_drive, r_w = pt.vehicle.wheel_radius;
+  const V w_o = constant<V>(v_ref * i_fr / r_w);
+  const UnitSpeeds<V> w = unit_speeds(pt.circuit, m.omega_set, w_o);
+  const V rho = V(V(pt.D_2 * w.omega_2) / V(pt.D_1 * w.omega_1));
+  const V one = constant<V>(1.0), two = constant<V>(2.0);
+  const V arho = num::abs(rho);
+  const V s_ff = num::select(num::le(arho, one), rho, V(num::sgn(rho) * V(two - one / arho)));
+  const V s_raw = V(s_ff + d.k_p * err + y[state::driver]);
+  const V s_cmd = num::clamp(s_raw, constant<V>(d.s_min), two);
+  m.eps_1 = schedule_eps_1(s_cmd);
+  m.eps_2 = schedule_eps_2(s_cmd);
+  m.driver_rate = V(d.k_i * err + V(s_cmd - s_raw) / d.t_antiwindup);
+  m.brake = num::clamp(V(d.k_brake * V(-err - d.brake_tolerance)), constant<V>(0.0), one);
+  m.brake = num::max(m.brake, constant<V>(s.brake(t)));
+  return m;
+}
+
+// The powertrain and its cycle as the integrator's system.
+template <class PT> struct CycleSystem {
+  static constexpr int kN = kStates, kQ = kQuadratures + 2;  // + ∫(v − v_ref)², ∫v_ref
+  const PT& pt;
+  const WorkCycle& cycle;
+  double scale(int i) const {
+    switch (i) {
+      case state::omega_e: case state::omega_o: return 100.0;
+      case state::v: return 10.0;
+      case state::dp: return 1e7;
+      default: return 1.0;
+    }
+  }
+  template <class V> void f(double t, const V* y, V* dy, V* dq) const {
+    const Commands<V> c = cycle_commands(pt, cycle, t, y);
+    pt.rates(y, c, dy, dq);
+    if (cycle.trace) {
+      const double v_ref = cycle.trace->speed(t);
+      const V e = V(y[state::v] - v_ref);
+      dq[kQuadratures] = V(e * e);
+      dq[kQuadratures + 1] = num::constant<V>(v_ref);
+    } else {
+      dq[kQuadratures] = dq[kQuadratures + 1] = num::constant<V>(0.0);
+    }
+  }
+};
+
+// The initial state: engine at the set speed with the governor holding it unloaded,
+// vehicle at its start speed with the output shaft rolling with it, no pressure,
+// settings at their commands.
+template <class PT, class V> std::array<V, kStates> initial_state(const PT& pt, const WorkCycle& c) {
+  std::array<V, kStates> y{};
+  const double w_set = c.schedules.engine_speed(0.0);
+  const double v0 = c.trace ? c.trace->speed(0.0) : c.v_start;
+  for (auto& v : y) v = num::constant<V>(0.0);
+  y[state::omega_e] = num::constant<V>(w_set);
+  y[state::v] = num::constant<V>(v0);
+  y[state::omega_o] = num::constant<V>(v0 * pt.vehicle.final_drive / pt.vehicle.wheel_radius);
+  const Commands<V> m = cycle_commands(pt, c, 0.0, y.data());
+  y[state::eps_1] = m.eps_1;
+  y[state::eps_2] = m.eps_2;
+  const EngineDynamics& e = pt.engine;
+  // Fuel fraction that holds engine speed w with the circuit taking M_in.
+  const auto fuel_for = [&](const V& w, const V& M_in) {
+    const V need = V(M_in + e.accessory_torque(w) + e.drag_torque(w));
+    const V span = V(e.full_load_torque(w) + e.drag_torque(w));
+    return num::clamp(V(need / span), num::constant<V>(0.0), num::constant<V>(1.0));
+  };
+  V u0 = fuel_for(y[state::omega_e], num::constant<V>(0.0));
+  if (c.start == WorkCycle::Start::steady) {
+    // Fixed point over the load (which depends on the speed) and the governor's droop.
+    SolverOptions so;
+    so.sign_smoothing = pt.smoothing;
+    const SteadyStateKernel<decltype(pt.circuit), decltype(pt.loss_1), decltype(pt.loss_2), decltype(pt.D_1)> k{
+        pt.circuit, pt.loss_1, pt.loss_2, pt.D_1, pt.D_2, num::constant<decltype(pt.D_1)>(kInfinity),
+        num::constant<decltype(pt.D_1)>(kInfinity), {}, so};
+    const double i_fr = pt.vehicle.final_drive, r_w = pt.vehicle.wheel_radius;
+    V w_e = y[state::omega_e];
+    V v = num::constant<V>(num::to_double(lossless_output_speed(pt.circuit, w_set, V(m.eps_1 * pt.D_1), V(m.eps_2 * pt.D_2))) *
+                           r_w / i_fr);
+    OperatingPoint<V> op;
+    for (int it = 0; it < 30; ++it) {
+      op = k.forward(w_e, m.eps_1, m.eps_2, Load::output_torque, pt.steady_load_torque(v, m));
+      if (num::to_double(op.status) != 0.0) throw std::invalid_argument("start = steady: the commands at t = 0 have no steady operating point (" +
+                                                 status_text(int(num::to_double(op.status))) + ")");
+      v = V(op.omega_o * (r_w / i_fr));
+      u0 = fuel_for(w_e, op.M_e);
+      if (e.governor.kind == GovernorKind::droop) w_e = V(w_set * V(1.0 - e.governor.droop * u0));
+    }
+    y[state::omega_e] = w_e;
+    y[state::omega_o] = op.omega_o;
+    y[state::v] = v;
+    y[state::dp] = op.dp;
+    if (pt.vehicle.tyre.slip) {
+      // The slip that carries the resistances: F = N·tanh(k·s/(|v| + e)).
+      const double F = num::to_double(pt.steady_load_torque(v, m)) * i_fr / r_w;
+      const double N = pt.vehicle.tyre.normal_force;
+      if (std::abs(F) >= N) throw std::invalid_argument("start = steady: the tyres cannot carry the load at t = 0");
+      const double slip = std::atanh(F / N) / pt.vehicle.tyre.k * (std::abs(num::to_double(v)) + pt.vehicle.tyre.e);
+      y[state::v] = V(v - slip);
+    }
+  }
+  if (e.governor.kind == GovernorKind::pi) y[state::governor] = u0;
+  return y;
+}
+
+// Runs a cycle. Throws OptionError for invalid options, std::invalid_argument for an
+// invalid cycle; a failed or interrupted integration is a status, with the totals so far.
+template <class PT, class V = double>
+SimulationResult<V> simulate(const PT& pt, const WorkCycle& cycle, const SimulationOptions& o) {
+  o.validate();
+  cycle.validate();
+  SimulationResult<V> res;
+  const double h = o.integrator.step;
+  const std::int64_t n = std::int64_t(std::ceil(cycle.t_end / h - 1e-9));
+  const std::int64_t every = o.output_interval > 0 ? std::int64_t(std::llround(o.output_interval / h)) : 0;
+  const CycleSystem<PT> sys{pt, cycle};
+  TrBdf2<CycleSystem<PT>, V> integrator(sys, o.integrator);
+  std::array<V, kStates> y = initial_state<PT, V>(pt, cycle);
+  std::array<V, CycleSystem<PT>::kQ> q{};
+  for (auto& v : q) v = num::constant<V>(0.0);
+  CycleTotals<V>& T = res.totals;
+  T.kinetic_start = pt.kinetic_energy(y.data());
+  T.hydraulic_start = pt.hydraulic_energy(y.data());
+  T.omega_e_min = num::to_double(y[state::omega_e]);
+  if (every > 0) res.columns = series_columns();
+  const auto record = [&](double t) {
+    if (every == 0) return;
+    std::array<V, kStates> dy;
+    std::array<V, CycleSystem<PT>::kQ> dq;
+    Signals<V> s;
+    const Commands<V> c = cycle_commands(pt, cycle, t, y.data());
+    pt.rates(y.data(), c, dy.data(), dq.data(), &s);
+    const double v_ref = cycle.trace ? cycle.trace->speed(t) : std::numeric_limits<double>::quiet_NaN();
+    const auto put = [&](const V& x) { res.rows.push_back(num::to_double(x)); };
+    res.rows.push_back(t);
+    for (int i = 0; i < kStates; ++i) put(y[i]);
+    res.rows.push_back(v_ref);
+    put(s.eps_1_cmd); put(s.eps_2_cmd); put(s.omega_set); put(s.T_engine); put(s.u_fuel); put(s.M_acc);
+    put(s.omega_1); put(s.omega_2); put(s.M_1); put(s.M_2); put(s.Q_1); put(s.Q_2); put(s.Q_relief);
+    put(s.M_e); put(s.M_o); put(s.P_in); put(s.P_out); put(s.P_h); put(s.eta);
+    put(s.omega_w); put(s.F_t); put(s.F_resist); put(s.F_brake); put(s.slip); put(s.load_force); put(s.grade);
+    for (int k = kFirstLoss; k <= kLastLoss; ++k) put(dq[k]);
+    put(dq[energy::engine]);
+  };
+  const auto track = [&](double t) {
+    T.dp_max = std::max(T.dp_max, std::abs(num::to_double(y[state::dp])));
+    const UnitSpeeds<double> w = unit_speeds(pt.circuit, num::to_double(y[state::omega_e]), num::to_double(y[state::omega_o]));
+    T.omega_1_max = std::max(T.omega_1_max, std::abs(w.omega_1));
+    T.omega_2_max = std::max(T.omega_2_max, std::abs(w.omega_2));
+    T.omega_e_min = std::min(T.omega_e_min, num::to_double(y[state::omega_e]));
+    if (cycle.trace) T.speed_error_max = std::max(T.speed_error_max, std::abs(num::to_double(y[state::v]) - cycle.trace->speed(t)));
+    const double relief = std::abs(num::to_double(pt.loop.relief_flow(y[state::dp])));
+    T.relief_flow_max = std::max(T.relief_flow_max, relief);
+  };
+  record(0.0);
+  track(0.0);
+  double t = 0.0;
+  const std::int64_t report_every = std::max<std::int64_t>(1, n / 100);
+  for (std::int64_t k = 0; k < n; ++k) {
+    const double t_next = std::min(cycle.t_end, double(k + 1) * h);
+    const std::array<bool, 1> ok = integrator.step(t, t_next - t, y.data(), q.data());
+    if (!ok[0]) {
+      res.status = SimulationStatus::integrator_failure;
+      res.message = integration_failure_message(t, t_next - t, o.integrator.max_halvings);
+      break;
+    }
+    t = t_next;
+    track(t);
+    if (every > 0 && (k + 1) % every == 0) record(t);
+    if (o.progress && (k + 1) % report_every == 0) o.progress(double(k + 1) / double(n));
+    if (o.cancel && o.cancel->load(std::memory_order_relaxed)) {
+      res.status = SimulationStatus::interrupted;
+      res.message = "interrupted";
+      break;
+    }
+  }
+  T.t_end = t;
+  for (int k = 0; k < kQuadratures; ++k) T.E[k] = q[k];
+  T.speed_error_sq = q[kQuadratures];
+  T.trace_distance = q[kQuadratures + 1];
+  T.kinetic_end = pt.kinetic_energy(y.data());
+  T.hydraulic_end = pt.hydraulic_energy(y.data());
+  V losses = num::constant<V>(0.0), trans = num::constant<V>(0.0);
+  for (int k = kFirstLoss; k <= kLastLoss; ++k) {
+    losses = losses + T.E[k];
+    if (is_transmission_loss(k)) trans = trans + T.E[k];
+  }
+  T.loss_total = losses;
+  T.loss_transmission = trans;
+  const V work = T.E[energy::work_load] + T.E[energy::work_draft] + T.E[energy::work_grade];
+  T.residual = V(T.E[energy::engine] - (T.kinetic_end - T.kinetic_start) - (T.hydraulic_end - T.hydraulic_start) - work - losses);
+  const V through = V(T.E[energy::trans_in] + T.E[energy::trans_back]);
+  T.eta_cycle = num::select(num::gt(through, num::constant<V>(0.0)), V(num::constant<V>(1.0) - trans / through),
+                            num::constant<V>(0.0));
+  res.stats = integrator.stats();
+  return res;
+}
+
+}  // namespace hmt
+
+namespace hmt {
+
+// A run of a machine given as data (double), for the command line and the tests.
+SimulationResult<double> simulate(const PowertrainSpec<double>& spec, const WorkCycle& cycle, const SimulationOptions& o);
+
+}  // namespace hmt

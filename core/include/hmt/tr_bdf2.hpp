@@ -1,0 +1,324 @@
+#pragma once
+// TR-BDF2 (Bank et al. 1985; Hosea & Shampine 1996): a one-step, two-stage, second-order,
+// L-stable implicit method for stiff ODEs — here the loop pressure (milliseconds) against
+// the vehicle (seconds), and the tyre's slip law near standstill.
+//   stage 1 (trapezoidal rule to t + γh):  y_γ = y_n + d·h·(f_n + f_γ)
+//   stage 2 (BDF2 over y_n, y_γ, y_{n+1}):  y_{n+1} = a_1·y_γ − a_0·y_n + d·h·f_{n+1}
+//   γ = 2 − √2,  d = γ/2 = (1 − γ)/(2 − γ),  a_1 = 1/(γ(2 − γ)),  a_0 = (1 − γ)²/(γ(2 − γ)).
+// With this γ both stages have the same iteration matrix I − d·h·J: one Jacobian and one LU
+// per step. The Jacobian is by forward differences on the value part (Newton needs it only
+// approximately; the converged solution, and a Jet's derivatives after the polishing
+// iteration, do not depend on it). Quadratures q' = g(t, y) — the energies — are integrated
+// by the same two stages with g at the converged stage values, so that the energy audit
+// measures the method's error and nothing else.
+//
+// A step whose Newton iteration does not converge is retried as two half steps, down to
+// 2^-max_halvings of the step. Lanes (num.hpp) advance in lockstep: each lane keeps its own
+// convergence, its own Jacobian, and takes half steps only where it failed itself, so that
+// a lane's result equals its single run.
+//
+// System: static constexpr int kN, kQ; double scale(int i) const (the size of state i,
+// for the convergence test); template <class V> void f(double t, const V* y, V* dy, V* dq) const.
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <type_traits>
+
+#include "hmt/num.hpp"
+
+namespace hmt {
+
+struct IntegratorOptions {
+  double step = 0.01;             // h [s]
+  int max_newton = 10;            // iterations per stage before the step is halved; 2…100
+  double newton_tolerance = 1e-10;  // Newton stops when every |Δy_i| ≤ tol·(scale_i + |y_i|); (0, 1e-3]
+  int max_halvings = 12;          // a step may be split down to h/2^12; 0…30
+  void validate() const;          // throws OptionError naming the field
+};
+
+struct IntegratorStats {
+  std::int64_t steps = 0, rhs = 0, jacobians = 0, newton = 0, halvings = 0;
+};
+
+namespace detail {
+
+template <class V> inline constexpr int lanes_of = num::is_lanes_v<V> ? kLanes : 1;
+
+// Value of lane k of a scalar (the Jet's value part), and a value added to lane k.
+template <class V> double lane_value(const V& x, int k) {
+  if constexpr (std::is_floating_point_v<V>) return x;
+  else if constexpr (num::is_lanes_v<V>) return x[k];
+  else return x.a;
+}
+template <class V> void add_to_lane(V& x, int k, double d) {
+  if constexpr (std::is_floating_point_v<V>) x += d;
+  else if constexpr (num::is_lanes_v<V>) x.set(k, x[k] + d);
+  else x.a += d;
+}
+template <class V> num::mask_t<V> lane_mask(const bool* b) {
+  if constexpr (num::is_lanes_v<V>) {
+    LaneMask m{};
+    for (int k = 0; k < kLanes; ++k) m.m[k] = b[k] ? -1 : 0;
+    return m;
+  } else {
+    return b[0];
+  }
+}
+
+// LU with partial pivoting of a small dense matrix (row-major), in place.
+template <int N> struct SmallLu {
+  std::array<double, N * N> a{};
+  std::array<int, N> perm{};
+  bool factor() {
+    for (int i = 0; i < N; ++i) perm[i] = i;
+    for (int k = 0; k < N; ++k) {
+      int p = k;
+      for (int i = k + 1; i < N; ++i)
+        if (std::abs(a[i * N + k]) > std::abs(a[p * N + k])) p = i;
+      if (!(std::abs(a[p * N + k]) > 0.0) || !std::isfinite(a[p * N + k])) return false;
+      if (p != k) {
+        for (int j = 0; j < N; ++j) std::swap(a[k * N + j], a[p * N + j]);
+        std::swap(perm[k], perm[p]);
+      }
+      const double inv = 1.0 / a[k * N + k];
+      for (int i = k + 1; i < N; ++i) {
+        const double l = a[i * N + k] *= inv;
+        if (l != 0.0)
+          for (int j = k + 1; j < N; ++j) a[i * N + j] -= l * a[k * N + j];
+      }
+    }
+    return true;
+  }
+  // x = A⁻¹·b for any scalar whose arithmetic with doubles is defined.
+  template <class T> void solve(const T* b, T* x) const {
+    for (int i = 0; i < N; ++i) {
+      T s = b[perm[i]];
+      for (int j = 0; j < i; ++j) s = s - a[i * N + j] * x[j];
+      x[i] = s;
+    }
+    for (int i = N - 1; i >= 0; --i) {
+      T s = x[i];
+      for (int j = i + 1; j < N; ++j) s = s - a[i * N + j] * x[j];
+      x[i] = T(s * (1.0 / a[i * N + i]));
+    }
+  }
+};
+
+}  // namespace detail
+
+template <class System, class V> class TrBdf2 {
+ public:
+  static constexpr int N = System::kN, Q = System::kQ;
+  static constexpr int L = detail::lanes_of<V>;
+  static constexpr double gamma = 2.0 - 1.41421356237309504880;
+  static constexpr double d = gamma / 2.0;
+  static constexpr double a1 = 1.0 / (gamma * (2.0 - gamma));
+  static constexpr double a0 = (1.0 - gamma) * (1.0 - gamma) / (gamma * (2.0 - gamma));
+
+  TrBdf2(const System& s, const IntegratorOptions& o) : sys_(s), opt_(o) {}
+
+  // Advances (y, q) from t by h. Returns, per lane, whether the step succeeded (a lane that
+  // failed even at the smallest half step keeps its state at t and reports false).
+  std::array<bool, L> step(double t, double h, V* y, V* q) {
+    ++stats_.steps;
+    std::array<bool, L> all{};
+    all.fill(true);
+    return attempt(t, h, y, q, 0, all);
+  }
+
+  const IntegratorStats& stats() const { return stats_; }
+
+ private:
+  using Lu = detail::SmallLu<N>;
+
+  void eval(double t, const V* y, V* f, V* g) {
+    ++stats_.rhs;
+    sys_.f(t, y, f, g);
+  }
+
+  // Iteration matrices I − d·h·J, one per lane, from forward differences about (t, y).
+  std::array<bool, L> jacobian(double t, const V* y, const V* f0, double h, std::array<Lu, L>& lu) {
+    ++stats_.jacobians;
+    std::array<V, N> yp, fp;
+    std::array<V, Q> gp;
+    for (int j = 0; j < N; ++j) {
+      for (int i = 0; i < N; ++i) yp[i] = y[i];
+      std::array<double, L> delta{};
+      for (int k = 0; k < L; ++k) {
+        const double yj = detail::lane_value(y[j], k);
+        delta[k] = 1e-7 * (std::abs(yj) + sys_.scale(j));
+        detail::add_to_lane(yp[j], k, delta[k]);
+      }
+      eval(t, yp.data(), fp.data(), gp.data());
+      for (int k = 0; k < L; ++k) {
+        // The perturbation actually applied (round-off of y + δ).
+        const double dj = detail::lane_value(yp[j], k) - detail::lane_value(y[j], k);
+        for (int i = 0; i < N; ++i) {
+          const double J = (detail::lane_value(fp[i], k) - detail::lane_value(f0[i], k)) / dj;
+          lu[k].a[i * N + j] = (i == j ? 1.0 : 0.0) - d * h * J;
+        }
+      }
+    }
+    std::array<bool, L> ok{};
+    for (int k = 0; k < L; ++k) ok[k] = lu[k].factor();
+    return ok;
+  }
+
+  // Solves y = c + d·h·f(t, y) from the guess in y; per lane, converged[k]. A lane whose
+  // iteration contracts slowly (the Jacobian from the start of the step is far from the one
+  // at the solution, as across the leakage's sign change at Δp = 0) gets a new Jacobian at
+  // its current iterate, at most max_refresh times per stage.
+  void newton(double t, double h, const V* c, V* y, std::array<Lu, L>& lu, std::array<bool, L>& converged) {
+    constexpr int max_refresh = 3;
+    std::array<V, N> f, r, dy;
+    std::array<V, Q> g;
+    std::array<bool, L> done{}, refresh{}, success{};
+    bool polish_pass = false;
+    std::array<double, L> last_norm{};
+    std::array<int, L> refreshes{};
+    for (int k = 0; k < L; ++k) done[k] = !converged[k];  // lanes not asked for stay as they are
+    constexpr bool polish = !std::is_floating_point_v<V> && !num::is_lanes_v<V>;  // Jets
+    int polishing = polish ? 1 : 0;
+    const int max_it = opt_.max_newton * (1 + max_refresh) + (polish ? 1 : 0);
+    for (int it = 0; it < max_it; ++it) {
+      ++stats_.newton;
+      eval(t, y, f.data(), g.data());
+      bool any_refresh = false;
+      for (int k = 0; k < L; ++k) any_refresh = any_refresh || refresh[k];
+      if (any_refresh) {
+        std::array<Lu, L> fresh;
+        const std::array<bool, L> factored = jacobian(t, y, f.data(), h, fresh);
+        for (int k = 0; k < L; ++k)
+          if (refresh[k] && factored[k]) lu[k] = fresh[k];
+        refresh.fill(false);
+      }
+      for (int i = 0; i < N; ++i) r[i] = V(y[i] - c[i] - d * h * f[i]);
+      if constexpr (num::is_lanes_v<V>) {
+        for (int k = 0; k < L; ++k) {
+          std::array<double, N> rk, xk;
+          for (int i = 0; i < N; ++i) rk[i] = r[i][k];
+          lu[k].solve(rk.data(), xk.data());
+          for (int i = 0; i < N; ++i) dy[i].set(k, xk[i]);
+        }
+      } else {
+        lu[0].solve(r.data(), dy.data());
+      }
+      std::array<bool, L> ok{};
+      std::array<double, L> norm{};
+      for (int k = 0; k < L; ++k) {
+        bool finite = true;
+        double m = 0.0;
+        for (int i = 0; i < N; ++i) {
+          const double di = detail::lane_value(dy[i], k), yi = detail::lane_value(y[i], k);
+          if (!std::isfinite(di) || !std::isfinite(yi)) finite = false;
+          m = std::max(m, std::abs(di) / (opt_.newton_tolerance * (sys_.scale(i) + std::abs(yi))));
+        }
+        norm[k] = m;
+        ok[k] = m <= 1.0 && finite;
+        if (!finite) done[k] = true;  // a diverged lane stops (and is not converged)
+      }
+      std::array<bool, L> hold{};
+      for (int k = 0; k < L; ++k) hold[k] = polish_pass ? !success[k] : done[k];
+      const num::mask_t<V> frozen = detail::lane_mask<V>(hold.data());
+      for (int i = 0; i < N; ++i) y[i] = num::select(frozen, y[i], V(y[i] - dy[i]));
+      if (polish_pass) break;
+      bool all_done = true;
+      for (int k = 0; k < L; ++k) {
+        if (done[k]) continue;
+        if (ok[k]) {
+          done[k] = true;
+          success[k] = true;
+          continue;
+        }
+        const int since = it;  // iterations of this lane so far
+        if (since > 0 && norm[k] > 0.25 * last_norm[k]) {
+          if (refreshes[k] < max_refresh) {
+            refresh[k] = true;
+            ++refreshes[k];
+          } else if (norm[k] > last_norm[k]) {
+            done[k] = true;  // diverging with a fresh Jacobian: give up (half steps follow)
+            continue;
+          }
+        }
+        last_norm[k] = norm[k];
+        all_done = false;
+      }
+      if (all_done) {
+        if (polishing-- > 0) {
+          polish_pass = true;  // one more iteration for the derivative parts
+          continue;
+        }
+        break;
+      }
+    }
+    converged = success;
+  }
+
+  std::array<bool, L> attempt(double t, double h, V* y, V* q, int depth, const std::array<bool, L>& active) {
+    std::array<V, N> f0, f1, f2, c, y1, y2;
+    std::array<V, Q> g0, g1, g2;
+    eval(t, y, f0.data(), g0.data());
+    std::array<Lu, L> lu;
+    std::array<bool, L> ok = active;
+    const std::array<bool, L> factored = jacobian(t, y, f0.data(), h, lu);
+    for (int k = 0; k < L; ++k) ok[k] = ok[k] && factored[k];  // a singular matrix: half steps
+    // Stage 1: trapezoidal rule to t + γh, from the explicit Euler guess.
+    for (int i = 0; i < N; ++i) {
+      c[i] = V(y[i] + d * h * f0[i]);
+      y1[i] = V(y[i] + gamma * h * f0[i]);
+    }
+    std::array<bool, L> conv1 = ok;
+    newton(t + gamma * h, h, c.data(), y1.data(), lu, conv1);
+    eval(t + gamma * h, y1.data(), f1.data(), g1.data());
+    // Stage 2: BDF2 to t + h, from the extrapolation of the stage-1 slope.
+    for (int i = 0; i < N; ++i) {
+      c[i] = V(a1 * y1[i] - a0 * y[i]);
+      y2[i] = V(c[i] + d * h * f1[i]);
+    }
+    std::array<bool, L> conv2 = conv1;
+    newton(t + h, h, c.data(), y2.data(), lu, conv2);
+    eval(t + h, y2.data(), f2.data(), g2.data());
+
+    std::array<bool, L> good{}, retry{};
+    bool any_retry = false;
+    for (int k = 0; k < L; ++k) {
+      bool finite = true;
+      for (int i = 0; i < N; ++i) finite = finite && std::isfinite(detail::lane_value(y2[i], k));
+      for (int i = 0; i < Q; ++i) finite = finite && std::isfinite(detail::lane_value(g2[i], k));
+      good[k] = ok[k] && conv2[k] && finite;
+      retry[k] = active[k] && !good[k];
+      any_retry = any_retry || retry[k];
+    }
+    std::array<V, Q> q_new;
+    for (int i = 0; i < Q; ++i) {
+      const V q1 = V(q[i] + d * h * V(g0[i] + g1[i]));
+      q_new[i] = V(a1 * q1 - a0 * q[i] + d * h * g2[i]);
+    }
+    std::array<V, N> y_half;
+    std::array<V, Q> q_half;
+    std::array<bool, L> half_ok{};
+    if (any_retry && depth < opt_.max_halvings) {
+      ++stats_.halvings;
+      for (int i = 0; i < N; ++i) y_half[i] = y[i];
+      for (int i = 0; i < Q; ++i) q_half[i] = q[i];
+      std::array<bool, L> r1 = attempt(t, 0.5 * h, y_half.data(), q_half.data(), depth + 1, retry);
+      std::array<bool, L> r2 = attempt(t + 0.5 * h, 0.5 * h, y_half.data(), q_half.data(), depth + 1, r1);
+      for (int k = 0; k < L; ++k) half_ok[k] = retry[k] && r1[k] && r2[k];
+    }
+    const num::mask_t<V> take_full = detail::lane_mask<V>(good.data());
+    const num::mask_t<V> take_half = detail::lane_mask<V>(half_ok.data());
+    for (int i = 0; i < N; ++i)
+      y[i] = num::select(take_full, y2[i], any_retry ? num::select(take_half, y_half[i], y[i]) : y[i]);
+    for (int i = 0; i < Q; ++i)
+      q[i] = num::select(take_full, q_new[i], any_retry ? num::select(take_half, q_half[i], q[i]) : q[i]);
+    std::array<bool, L> result{};
+    for (int k = 0; k < L; ++k) result[k] = active[k] ? (good[k] || half_ok[k]) : true;
+    return result;
+  }
+
+  const System& sys_;
+  IntegratorOptions opt_;
+  IntegratorStats stats_;
+};
+
+}  // namespace hmt

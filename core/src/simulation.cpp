@@ -1,0 +1,25 @@
+#include "hmt/simulation.hpp"
+
+namespace hmt {
+
+template <class P> void PowertrainSpec<P>::validate() const {
+  std::visit([](const auto& c) { hmt::validate(c); }, transmission.circuit);
+  engine.validate();
+  inertias.validate();
+  vehicle.validate();
+  loop.validate();
+  actuator_1.validate("actuator_1");
+  actuator_2.validate("actuator_2");
+  require_option(std::isfinite(smoothing.omega) && smoothing.omega > 0, "smoothing.omega", smoothing.omega,
+                 "the dynamic model needs a sign width > 0 [rad/s]");
+  require_option(std::isfinite(smoothing.dp) && smoothing.dp > 0, "smoothing.dp", smoothing.dp,
+                 "the dynamic model needs a sign width > 0 [Pa]");
+}
+template struct PowertrainSpec<double>;
+
+SimulationResult<double> simulate(const PowertrainSpec<double>& spec, const WorkCycle& cycle, const SimulationOptions& o) {
+  spec.validate();
+  return with_powertrain(spec, [&](const auto& pt) { return simulate<std::decay_t<decltype(pt)>, double>(pt, cycle, o); });
+}
+
+}  // namespace hmt
