@@ -22,5 +22,6 @@ std::function<int()> add_steady(CLI::App& app);
 std::function<int()> add_fit(CLI::App& app);
 std::function<int()> add_size_laws(CLI::App& app);
 std::function<int()> add_optimise(CLI::App& app);
+std::function<int()> add_simulate(CLI::App& app);
 
 }  // namespace hmt::cli

@@ -40,6 +40,8 @@ int main(int argc, char** argv) {
   app.get_subcommand("size-laws")->callback([&] { run = size_laws; });
   const auto optimise = hmt::cli::add_optimise(app);
   app.get_subcommand("optimise")->callback([&] { run = optimise; });
+  const auto simulate = hmt::cli::add_simulate(app);
+  app.get_subcommand("simulate")->callback([&] { run = simulate; });
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

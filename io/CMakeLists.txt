@@ -4,7 +4,9 @@ add_library(hmt_io
   src/problem.cpp
   src/steady_run.cpp
   src/design_problem.cpp
-  src/gnuplot.cpp)
+  src/gnuplot.cpp
+  src/cycle_problem.cpp
+  src/cycle_run.cpp)
 target_include_directories(hmt_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(hmt_io
   PUBLIC hmt_core hmt_design nlohmann_json::nlohmann_json tomlplusplus::tomlplusplus

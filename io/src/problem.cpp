@@ -210,7 +210,7 @@ Sweep read_sweep(TableReader r, const SteadyProblem& p) {
 
 }  // namespace
 
-void read_machine(TableReader& top, SteadyProblem& p) {
+void read_machine(TableReader& top, SteadyProblem& p, bool dynamic_engine) {
   const std::string circuit = top.choice("circuit", {"input_coupled", "output_coupled"});
 
   {
@@ -227,7 +227,7 @@ void read_machine(TableReader& top, SteadyProblem& p) {
     p.transmission.fluid = {f.positive("viscosity_Pas"), f.positive("density_kgm3"), f.positive("bulk_modulus_Pa")};
     f.done();
   }
-  {
+  if (!dynamic_engine) {
     TableReader e = top.table("engine");
     p.engine.speed = e.positive("speed_rpm") * units::rpm;
     if (e.has("power_kW") == e.has("torque_Nm"))

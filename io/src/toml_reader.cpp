@@ -73,6 +73,50 @@ double TableReader::positive(const std::string& key) {
   return *v;
 }
 
+bool TableReader::is_array(const std::string& key) const {
+  const toml::node* n = table_.get(key);
+  return n && n->is_array();
+}
+
+namespace {
+bool finite_number(const toml::node& n, double& v) {
+  if (auto f = n.as_floating_point()) v = f->get();
+  else if (auto i = n.as_integer()) v = double(i->get());
+  else return false;
+  return std::isfinite(v);
+}
+}  // namespace
+
+std::optional<std::vector<double>> TableReader::optional_numbers(const std::string& key) {
+  const toml::node* n = get(key);
+  if (!n) return std::nullopt;
+  const toml::array* a = n->as_array();
+  if (!a) fail(key, "expected an array of numbers");
+  std::vector<double> out;
+  for (std::size_t k = 0; k < a->size(); ++k) {
+    double v;
+    if (!finite_number(*a->get(k), v)) fail(key, fmt::format("element {} is not a finite number", k + 1));
+    out.push_back(v);
+  }
+  return out;
+}
+
+std::optional<std::vector<std::pair<double, double>>> TableReader::optional_pairs(const std::string& key) {
+  const toml::node* n = get(key);
+  if (!n) return std::nullopt;
+  const toml::array* a = n->as_array();
+  if (!a) fail(key, "expected an array of [time, value] pairs");
+  std::vector<std::pair<double, double>> out;
+  for (std::size_t k = 0; k < a->size(); ++k) {
+    const toml::array* p = a->get(k)->as_array();
+    double x, y;
+    if (!p || p->size() != 2 || !finite_number(*p->get(0), x) || !finite_number(*p->get(1), y))
+      fail(key, fmt::format("element {} is not a pair of finite numbers [a, b]", k + 1));
+    out.emplace_back(x, y);
+  }
+  return out;
+}
+
 long long TableReader::integer(const std::string& key, long long fallback) {
   const toml::node* n = get(key);
   if (!n) return fallback;

@@ -75,7 +75,9 @@ SteadyProblem parse_steady_problem(const std::string& text, const std::string& p
 
 // The machine tables of a file — `circuit`, [gears], [pump], [motor], [fluid], [engine],
 // [limits] — into p (for files that embed them, such as design problems).
+// With dynamic_engine the [engine] table is left to the caller (cycle_problem.hpp reads it
+// with the dynamic engine's keys).
 class TableReader;
-void read_machine(TableReader& top, SteadyProblem& p);
+void read_machine(TableReader& top, SteadyProblem& p, bool dynamic_engine = false);
 
 }  // namespace hmt::io

@@ -21,6 +21,10 @@ class TableReader {
   double positive(const std::string& key);                     // required, finite, > 0
   std::optional<double> optional_positive(const std::string& key);
   long long integer(const std::string& key, long long fallback);
+  // An array of finite numbers; an array of [a, b] pairs of finite numbers.
+  std::optional<std::vector<double>> optional_numbers(const std::string& key);
+  std::optional<std::vector<std::pair<double, double>>> optional_pairs(const std::string& key);
+  bool is_array(const std::string& key) const;
   bool boolean(const std::string& key, bool fallback);
   std::string string(const std::string& key);
   std::optional<std::string> optional_string(const std::string& key);

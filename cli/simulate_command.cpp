@@ -1,0 +1,133 @@
+// `hmt simulate PROBLEM.toml`: a dynamic work-cycle run of a problem file.
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+
+#include <fmt/format.h>
+
+#include "commands.hpp"
+#include "hmt/io/cycle_run.hpp"
+#include "interrupt.hpp"
+
+namespace hmt::cli {
+namespace {
+
+struct SimulateArgs {
+  std::string problem;
+  std::string format = "csv";
+  std::string out_dir = "out";
+  int threads = 1;
+  bool plot = true;
+  bool quiet = false;
+};
+
+using Clock = std::chrono::steady_clock;
+
+// A progress bar on stderr, redrawn at most ten times a second once the run has taken a second.
+struct ProgressBar {
+  bool quiet;
+  Clock::time_point t0 = Clock::now(), last = t0;
+  bool drawn = false;
+  void operator()(double f) {
+    const auto now = Clock::now();
+    const double el = std::chrono::duration<double>(now - t0).count();
+    if (quiet || el < 1.0 || std::chrono::duration<double>(now - last).count() < 0.1) return;
+    last = now;
+    const int w = 40, k = int(f * w);
+    std::cerr << fmt::format("\rhmt simulate: [{}{}] {:3.0f} %  {:.0f} s", std::string(std::size_t(k), '#'),
+                             std::string(std::size_t(w - k), '.'), 100 * f, el);
+    drawn = true;
+  }
+  ~ProgressBar() {
+    if (drawn) std::cerr << "\n";
+  }
+};
+
+int run_simulate_command(const SimulateArgs& a) {
+  namespace fs = std::filesystem;
+  io::CycleProblem p;
+  try {
+    p = io::load_cycle_problem(a.problem);
+  } catch (const io::ProblemError& e) {
+    std::cerr << "hmt simulate: " << e.what() << "\n";
+    return kExitBadInput;
+  } catch (const std::invalid_argument& e) {
+    std::cerr << "hmt simulate: " << one_line(a.problem) << ": " << one_line(e.what()) << "\n";
+    return kExitBadInput;
+  }
+  std::error_code ec;
+  fs::create_directories(a.out_dir, ec);
+  if (ec || !fs::is_directory(a.out_dir)) {
+    std::cerr << "hmt simulate: --out-dir " << one_line(a.out_dir) << ": cannot create the output folder\n";
+    return kExitFailure;
+  }
+  io::CycleRun run;
+  {
+    ProgressBar bar{a.quiet};
+    try {
+      run = io::run_cycle(p, std::ref(bar), interrupt_flag());
+    } catch (const std::invalid_argument& e) {
+      std::cerr << "hmt simulate: " << one_line(a.problem) << ": " << one_line(e.what()) << "\n";
+      return kExitBadInput;
+    }
+  }
+  const bool interrupted = run.result.status == SimulationStatus::interrupted;
+  if (interrupted) clear_interrupt();
+  const std::string prefix = (fs::path(a.out_dir) / fs::path(a.problem).stem()).string();
+  std::vector<std::string> written;
+  const auto write = [&](const std::string& path, const auto& body) {
+    std::ofstream f(path);
+    body(f);
+    f.close();
+    if (!f) {
+      std::cerr << "hmt simulate: " << one_line(path) << ": cannot write the file\n";
+      return false;
+    }
+    written.push_back(path);
+    return true;
+  };
+  if (!write(prefix + ".csv", [&](std::ostream& f) { io::write_series_csv(f, run); })) return kExitFailure;
+  if (a.format == "json" && !write(prefix + ".json", [&](std::ostream& f) { f << io::run_json(p, run).dump(1) << "\n"; }))
+    return kExitFailure;
+  std::string note;
+  if (a.plot && run.result.ok()) {
+    std::string why;
+    if (auto pngs = io::plot_cycle(p, run, prefix + ".csv", prefix, why)) written.insert(written.end(), pngs->begin(), pngs->end());
+    else note = why;
+  }
+  if (!a.quiet || !run.result.ok()) {
+    std::cout << io::cycle_summary(p, run) << "  wrote    ";
+    for (std::size_t i = 0; i < written.size(); ++i) std::cout << (i ? ", " : "") << written[i];
+    std::cout << "\n";
+  }
+  if (!note.empty()) std::cerr << "hmt simulate: " << note << "\n";
+  if (interrupted) {
+    std::cerr << fmt::format("hmt simulate: interrupted at t = {:.2f} s of {:.2f} s; the series so far is written\n",
+                             run.result.totals.t_end, p.cycle.t_end);
+    return kExitInterrupted;
+  }
+  if (!run.result.ok()) {
+    std::cerr << "hmt simulate: " << one_line(a.problem) << ": " << run.result.message << "\n";
+    return kExitFailure;
+  }
+  return 0;
+}
+
+}  // namespace
+
+std::function<int()> add_simulate(CLI::App& app) {
+  auto args = std::make_shared<SimulateArgs>();
+  CLI::App* s = app.add_subcommand("simulate", "Dynamic work-cycle run of a problem file: totals, energy audit, time series, diagrams");
+  s->add_option("problem", args->problem, "Problem file (TOML) with [vehicle], [hydraulics], [simulation], [cycle]")->required();
+  s->add_option("--format", args->format, "Data file format: csv (time series, always written), json (also totals and series as JSON)")
+      ->check(CLI::IsMember({"csv", "json"}));
+  s->add_option("--out-dir", args->out_dir, "Folder for the outputs (created if missing)");
+  s->add_option("--threads", args->threads, "Threads (one run is sequential in time; batches of designs use them)")
+      ->check(CLI::Range(0, 1024));
+  s->add_flag("--no-plot{false}", args->plot, "Do not draw the gnuplot diagrams");
+  s->add_flag("--quiet", args->quiet, "Print nothing on success");
+  return [args] { return run_simulate_command(*args); };
+}
+
+}  // namespace hmt::cli

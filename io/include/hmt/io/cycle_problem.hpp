@@ -1,0 +1,33 @@
+#pragma once
+// Dynamic (work-cycle) problem files for `hmt simulate` -> validated machine, cycle and
+// run options in SI. The machine tables are those of a steady problem (problem.hpp), with
+// the dynamic engine's keys in [engine], plus [inertia], [vehicle], [hydraulics],
+// [simulation] and [cycle]. Errors are ProblemError, one line: FILE:LINE: KEY = VALUE: why.
+// The format is documented in docs/simulate.md.
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "hmt/io/problem.hpp"
+#include "hmt/simulation.hpp"
+
+namespace hmt::io {
+
+struct CycleProblem {
+  std::string path, name, description, source;
+  SteadyProblem machine;        // circuit, units, fluid, gears (final drive, wheel radius), limits
+  PowertrainSpec<double> spec;  // the machine of the dynamic run
+  WorkCycle cycle;
+  SimulationOptions options;    // step and output interval (no progress, no cancel)
+  std::string trace_file;       // the trace as found (relative paths resolved), or empty
+  nlohmann::json echo;          // the file's own tables, as read
+};
+
+CycleProblem load_cycle_problem(const std::string& path);
+CycleProblem parse_cycle_problem(const std::string& text, const std::string& path);
+
+// The trace CSV (`t_s, v_kmh`, optional `grade_pct`, `F_kN`; '#' lines are comments) into
+// the cycle's trace and its grade and load schedules. ProblemError names file, line, column.
+void parse_trace_csv(const std::string& text, const std::string& path, WorkCycle& cycle);
+
+}  // namespace hmt::io

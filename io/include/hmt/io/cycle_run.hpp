@@ -1,0 +1,40 @@
+#pragma once
+// A work-cycle run of a problem file and its outputs: the time series (CSV, JSON on
+// request), the totals with the energy audit (JSON), a text summary and gnuplot diagrams.
+#include <functional>
+#include <optional>
+#include <ostream>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "hmt/io/cycle_problem.hpp"
+
+namespace hmt::io {
+
+struct CycleRun {
+  SimulationResult<double> result;
+  double wall_s = 0;
+};
+
+// Runs the problem's cycle; progress(fraction) about a hundred times, cancel stops it.
+CycleRun run_cycle(const CycleProblem& p, std::function<void(double)> progress = {},
+                   const std::atomic<bool>* cancel = nullptr);
+
+// The time series, one row per output interval, in the units named in the header.
+void write_series_csv(std::ostream& out, const CycleRun& run);
+// The totals (contract of `hmt simulate --format json`): t_end_s, E_engine_J, E_out_J,
+// E_loss_J, losses {component: J}, eta_cycle, energy_balance_error, distance_m, trace
+// figures, dp_max_bar, fuel_g, steps, wall_s, and more.
+nlohmann::json totals_json(const CycleProblem& p, const CycleRun& run);
+// totals_json plus the problem, status and the time series (columns and rows).
+nlohmann::json run_json(const CycleProblem& p, const CycleRun& run);
+std::string cycle_summary(const CycleProblem& p, const CycleRun& run);
+
+// Diagrams from the CSV: speed against the trace, Δp, settings, engine speed, efficiency
+// and power split over time, and the energy by component. nullopt (why) without gnuplot.
+std::optional<std::vector<std::string>> plot_cycle(const CycleProblem& p, const CycleRun& run, const std::string& csv_path,
+                                                   const std::string& prefix, std::string& why);
+
+}  // namespace hmt::io
