@@ -696,3 +696,154 @@ TEST_CASE("The same input and thread count give byte-identical CSV and JSON", "[
   CHECK(opt[0] == opt[1]);
   CHECK(fit[0] == fit[1]);
 }
+
+// ---- hmt simulate ----
+
+namespace {
+
+const std::string kCycle = R"(name = "simulate test"
+circuit = "output_coupled"
+[gears]
+k_p = 1.0
+k_mp = 1.0
+k_hm = 1.0
+final_drive = 36.5
+wheel_radius_m = 0.905
+[pump]
+displacement_cm3 = 100.0
+[pump.loss]
+model = "constant"
+eta_v = 0.9
+eta_hm = 0.9
+[motor]
+displacement_cm3 = 200.0
+[motor.loss]
+model = "constant"
+eta_v = 0.9
+eta_hm = 0.9
+[fluid]
+viscosity_Pas = 0.0278
+density_kgm3 = 870.0
+bulk_modulus_Pa = 1.5e9
+[engine]
+speed_rpm = 2000.0
+max_power_kW = 110.0
+max_power_rpm = 2200.0
+max_torque_rpm = 1400.0
+motoring_Nm = 30.0
+[vehicle]
+mass_kg = 8000.0
+rolling_resistance = 0.02
+[hydraulics]
+line_volume_L = 1.0
+[simulation]
+t_end_s = 5.0
+step_s = 0.01
+[cycle]
+load_kN = 3.0
+eps_1 = [[0.0, 0.3], [2.0, 0.6]]
+)";
+
+std::string variant_cycle(const std::string& from, const std::string& to) { return replaced(kCycle, from, to); }
+
+}  // namespace
+
+TEST_CASE("hmt simulate runs the shipped cycle problems: JSON totals with the contract fields, the audit closing", "[cli][simulate]") {
+  for (const char* name : {"thesis_scenario_1", "thesis_scenario_2", "thesis_working_cycle", "sort1_bus"}) {
+    INFO(name);
+    const fs::path out = temp_dir() / (std::string("sim_") + name);
+    const Run r = hmt(std::string("simulate ") + HMT_SOURCE_DIR + "/problems/" + name + ".toml --format json --no-plot --quiet --out-dir " +
+                      out.string());
+    INFO(r.out);
+    REQUIRE(r.code == 0);
+    const nlohmann::json j = nlohmann::json::parse(read(out / (std::string(name) + ".json")));
+    const nlohmann::json& t = j["totals"];
+    for (const char* f : {"t_end_s", "E_engine_J", "E_out_J", "E_loss_J", "losses", "eta_cycle", "energy_balance_error",
+                          "distance_m", "dp_max_bar", "steps", "wall_s"}) {
+      INFO(f);
+      CHECK(t.contains(f));
+    }
+    CHECK(std::abs(t["energy_balance_error"].get<double>()) < 1e-4);
+    CHECK(t["E_engine_J"].get<double>() > 0);
+    CHECK(t["eta_cycle"].get<double>() > 0);
+    CHECK(t["eta_cycle"].get<double>() < 1);
+    double sum = 0;
+    for (const auto& [k, v] : t["losses"].items()) {
+      INFO(k);
+      CHECK(v.get<double>() >= -1e-6 * t["E_engine_J"].get<double>());
+      sum += v.get<double>();
+    }
+    CHECK(std::abs(sum - t["E_loss_J"].get<double>()) < 1e-9 * t["E_engine_J"].get<double>());
+    if (std::string(name) == "sort1_bus") {
+      for (const char* f : {"trace_distance_m", "speed_error_rms_kmh", "speed_error_max_kmh"}) CHECK(t.contains(f));
+      CHECK(t["speed_error_rms_kmh"].get<double>() < 2.0);
+    }
+    const std::string csv = read(out / (std::string(name) + ".csv"));
+    CHECK(csv.substr(0, csv.find('\n')).find("v_kmh") != std::string::npos);
+    CHECK(csv.find("nan") == std::string::npos);
+    CHECK(j["series"]["rows"].size() > 10);
+  }
+}
+
+TEST_CASE("hmt simulate: each class of bad input exits with code 2 and names file, key and value", "[cli][simulate][errors]") {
+  {
+    const fs::path f = write("sim_valid.toml", kCycle);
+    const Run r = hmt("simulate " + f.string() + " --no-plot --quiet --out-dir " + (temp_dir() / "sim_valid").string());
+    INFO(r.out);
+    CHECK(r.code == 0);
+  }
+  const std::vector<Bad> cases = {
+      {"schedule times not increasing", variant_cycle("[[0.0, 0.3], [2.0, 0.6]]", "[[0.0, 0.3], [2.0, 0.6], [1.0, 0.5]]"),
+       {"cycle.eps_1", "element 3", "does not follow"}},
+      {"duplicate schedule time", variant_cycle("[[0.0, 0.3], [2.0, 0.6]]", "[[0.0, 0.3], [2.0, 0.6], [2.0, 0.5]]"),
+       {"cycle.eps_1", "does not follow"}},
+      {"setting outside [-1, 1]", variant_cycle("[[0.0, 0.3], [2.0, 0.6]]", "[[0.0, 0.3], [2.0, 1.5]]"),
+       {"cycle.eps_1", "outside [-1, 1]"}},
+      {"NaN setting", variant_cycle("[[0.0, 0.3], [2.0, 0.6]]", "nan"), {"cycle.eps_1 = nan", "finite"}},
+      {"negative step", variant_cycle("step_s = 0.01", "step_s = -0.01"), {"simulation.step_s = -0.01", "positive"}},
+      {"infinite step", variant_cycle("step_s = 0.01", "step_s = inf"), {"simulation.step_s", "finite"}},
+      {"output interval not a whole number of steps", variant_cycle("step_s = 0.01", "step_s = 0.01\noutput_interval_s = 0.015"),
+       {"simulation.output_interval_s", "whole number of steps"}},
+      {"no line volume", variant_cycle("line_volume_L = 1.0", ""), {"hydraulics.line_volume_L", "missing"}},
+      {"negative mass", variant_cycle("mass_kg = 8000.0", "mass_kg = -8000.0"), {"vehicle.mass_kg = -8000", "positive"}},
+      {"unknown key", variant_cycle("rolling_resistance = 0.02", "rolling_resistance = 0.02\nrolling = 1"), {"vehicle.rolling", "unknown key"}},
+      {"peak torque above peak power speed", variant_cycle("max_torque_rpm = 1400.0", "max_torque_rpm = 2400.0"),
+       {"engine.max_torque_rpm = 2400", "below max_power_rpm"}},
+      {"steady engine key", variant_cycle("speed_rpm = 2000.0", "speed_rpm = 2000.0\npower_kW = 100"), {"engine.power_kW", "full-load"}},
+      {"missing trace", variant_cycle("load_kN = 3.0\neps_1 = [[0.0, 0.3], [2.0, 0.6]]", "trace = \"no_such_trace.csv\""),
+       {"cycle.trace = \"no_such_trace.csv\""}},
+  };
+  check_bad_files("simulate", "sim_bad", cases);
+}
+
+TEST_CASE("hmt simulate: a malformed or unreachable trace names the trace file, line and column", "[cli][simulate][errors]") {
+  struct TraceCase {
+    const char* what;
+    std::string csv;
+    std::vector<std::string> message;
+  };
+  const std::vector<TraceCase> cases = {
+      {"not a number", "# test\nt_s,v_kmh\n0,0\n1,abc\n", {":4:", "v_kmh = 'abc'"}},
+      {"NaN speed", "t_s,v_kmh\n0,0\n1,nan\n", {":3:", "v_kmh = 'nan'"}},
+      {"times not increasing", "t_s,v_kmh\n0,0\n2,5\n1,6\n", {":4:", "t_s = 1", "does not follow"}},
+      {"duplicate time", "t_s,v_kmh\n0,0\n2,5\n2,6\n", {":4:", "t_s = 2"}},
+      {"negative speed", "t_s,v_kmh\n0,0\n1,-5\n", {":3:", "v_kmh = -5"}},
+      {"missing column", "t_s,speed\n0,0\n", {":1:", "speed"}},
+      {"ragged row", "t_s,v_kmh\n0,0\n1\n", {":3:", "1 cells"}},
+      {"unreachable", "t_s,v_kmh\n0,0\n10,90\n20,0\n", {"reaches 90.0 km/h", "top speed"}},
+  };
+  for (std::size_t i = 0; i < cases.size(); ++i) {
+    const TraceCase& c = cases[i];
+    INFO(c.what);
+    const std::string trace = "sim_trace_" + std::to_string(i) + ".csv";
+    const fs::path t = write(trace, c.csv);
+    const fs::path f = write("sim_trace_" + std::to_string(i) + ".toml",
+                             variant_cycle("load_kN = 3.0\neps_1 = [[0.0, 0.3], [2.0, 0.6]]", "trace = \"" + trace + "\""));
+    const Run r = hmt("simulate " + f.string() + " --no-plot --out-dir " + (temp_dir() / "sim_trace_out").string());
+    INFO(r.out);
+    CHECK(r.code == 2);
+    CHECK(std::count(r.out.begin(), r.out.end(), '\n') == 1);
+    CHECK(r.out.find(t.string()) != std::string::npos);
+    for (const auto& m : c.message) CHECK(r.out.find(m) != std::string::npos);
+  }
+}

@@ -350,12 +350,7 @@ void parse_trace_csv(const std::string& text, const std::string& path, WorkCycle
 }
 
 CycleProblem parse_cycle_problem(const std::string& text, const std::string& path) {
-  toml::table doc;
-  try {
-    doc = toml::parse(text, path);
-  } catch (const toml::parse_error& e) {
-    throw ProblemError(fmt::format("{}:{}: {}", one_line(path), e.source().begin.line, one_line(e.description())));
-  }
+  const toml::table doc = parse_toml(text, path);
   CycleProblem p;
   p.path = path;
   p.echo = to_json(doc);

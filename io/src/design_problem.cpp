@@ -203,12 +203,7 @@ std::vector<DutyPoint> parse_duty_csv(const std::string& text, const std::string
 }
 
 DesignFile parse_design_problem(const std::string& text, const std::string& path) {
-  toml::table doc;
-  try {
-    doc = toml::parse(text, path);
-  } catch (const toml::parse_error& e) {
-    throw ProblemError(fmt::format("{}:{}: {}", one_line(path), e.source().begin.line, one_line(e.description())));
-  }
+  const toml::table doc = parse_toml(text, path);
   DesignFile f;
   f.echo = to_json(doc);
   TableReader top(doc, path, "");

@@ -244,12 +244,7 @@ void read_machine(TableReader& top, SteadyProblem& p, bool dynamic_engine) {
 }
 
 SteadyProblem parse_steady_problem(const std::string& text, const std::string& path) {
-  toml::table doc;
-  try {
-    doc = toml::parse(text, path);
-  } catch (const toml::parse_error& e) {
-    throw ProblemError(fmt::format("{}:{}: {}", one_line(path), e.source().begin.line, one_line(e.description())));
-  }
+  const toml::table doc = parse_toml(text, path);
   SteadyProblem p;
   p.path = path;
   p.echo = to_json(doc);

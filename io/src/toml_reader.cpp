@@ -19,6 +19,14 @@ std::string node_text(const toml::node& n) {
   return "(value)";
 }
 
+toml::table parse_toml(const std::string& text, const std::string& path) {
+  try {
+    return toml::parse(text, path);
+  } catch (const toml::parse_error& e) {
+    throw ProblemError(fmt::format("{}:{}: {}", one_line(path), e.source().begin.line, one_line(e.description())));
+  }
+}
+
 TableReader::TableReader(const toml::table& table, std::string file, std::string prefix)
     : table_(table), file_(std::move(file)), prefix_(std::move(prefix)) {}
 

@@ -54,6 +54,9 @@ class TableReader {
   std::set<std::string> used_;
 };
 
+// A whole TOML document; ProblemError "PATH:LINE: what the parser says" when malformed.
+toml::table parse_toml(const std::string& text, const std::string& path);
+
 // The value of a node as it was written (for messages).
 std::string node_text(const toml::node& n);
 
