@@ -7,6 +7,7 @@
 #include <fmt/format.h>
 
 #include "commands.hpp"
+#include "hmt/input_file.hpp"
 #include "hmt/io/cycle_run.hpp"
 #include "interrupt.hpp"
 
@@ -55,6 +56,17 @@ int run_simulate_command(const SimulateArgs& a) {
   } catch (const std::invalid_argument& e) {
     std::cerr << "hmt simulate: " << one_line(a.problem) << ": " << one_line(e.what()) << "\n";
     return kExitBadInput;
+  }
+  {
+    // The series is held whole (and again as JSON text with --format json): refused before the run.
+    const double need = series_bytes(p.cycle, p.options) * (a.format == "json" ? 8.0 : 1.0), budget = double(memory_budget());
+    if (need > budget) {
+      std::cerr << fmt::format("hmt simulate: {}: simulation.output_interval_s = {}: the time series of {} s needs {} of memory, "
+                               "{} are available\n",
+                               one_line(a.problem), number_text(p.options.output_interval), number_text(p.cycle.t_end),
+                               bytes_text(need), bytes_text(budget));
+      return kExitBadInput;
+    }
   }
   std::error_code ec;
   fs::create_directories(a.out_dir, ec);

@@ -5,6 +5,7 @@ add_library(hmt_io
   src/steady_run.cpp
   src/design_problem.cpp
   src/gnuplot.cpp
+  src/csv_rows.cpp
   src/cycle_problem.cpp
   src/cycle_run.cpp)
 target_include_directories(hmt_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -25,8 +25,10 @@ while [ $# -gt 0 ]; do
     *) targets+=("$1"); shift ;;
   esac
 done
-[ ${#targets[@]} -eq 0 ] && targets=(steady_problem design_problem efficiency_map duty_csv catalogue)
-[ -x build-asan/tests/fuzz/fuzz_steady_problem ] || scripts/sanitize.sh --no-tests
+[ ${#targets[@]} -eq 0 ] && targets=(steady_problem design_problem efficiency_map duty_csv catalogue cycle_problem trace_csv)
+for t in "${targets[@]}"; do
+  [ -x build-asan/tests/fuzz/fuzz_"$t" ] || { scripts/sanitize.sh --no-tests; break; }
+done
 shared=../shared/data
 work=build-asan/fuzz
 mkdir -p "$work"
@@ -37,7 +39,8 @@ seed() {  # TARGET CORPUS
   cp -n tests/fuzz/regressions/"$t"/* tests/fuzz/seeds/"$t"/* "$c"/ 2>/dev/null || true
   rm -f "$c"/README.md
   case "$t" in
-    steady_problem|design_problem) cp -n problems/*.toml "$c"/ ;;
+    steady_problem|design_problem|cycle_problem) cp -n problems/*.toml "$c"/ ;;
+    trace_csv) cp -n problems/cycles/*.csv "$c"/ ;;
     duty_csv) cp -n problems/*.csv "$c"/ ;;
     # the public maps cut to their first 16 kB: a whole 100 kB map is slow to run and no richer
     efficiency_map) [ -d "$shared/efficiency-maps" ] && for m in "$shared"/efficiency-maps/*map*.csv; do [ -f "$c/$(basename "$m")" ] || head -c 16000 "$m" >"$c/$(basename "$m")"; done ;;

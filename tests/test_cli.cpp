@@ -701,31 +701,8 @@ TEST_CASE("The same input and thread count give byte-identical CSV and JSON", "[
 
 namespace {
 
-const std::string kCycle = R"(name = "simulate test"
-circuit = "output_coupled"
-[gears]
-k_p = 1.0
-k_mp = 1.0
-k_hm = 1.0
-final_drive = 36.5
-wheel_radius_m = 0.905
-[pump]
-displacement_cm3 = 100.0
-[pump.loss]
-model = "constant"
-eta_v = 0.9
-eta_hm = 0.9
-[motor]
-displacement_cm3 = 200.0
-[motor.loss]
-model = "constant"
-eta_v = 0.9
-eta_hm = 0.9
-[fluid]
-viscosity_Pas = 0.0278
-density_kgm3 = 870.0
-bulk_modulus_Pa = 1.5e9
-[engine]
+// The machine of kValid (its tables up to [engine]) with a dynamic engine, vehicle, loop and cycle.
+const std::string kCycle = kValid.substr(0, kValid.find("[engine]")) + R"([engine]
 speed_rpm = 2000.0
 max_power_kW = 110.0
 max_power_rpm = 2200.0
@@ -814,6 +791,15 @@ TEST_CASE("hmt simulate: each class of bad input exits with code 2 and names fil
        {"cycle.trace = \"no_such_trace.csv\""}},
   };
   check_bad_files("simulate", "sim_bad", cases);
+  {
+    // A time series beyond the memory: refused before the run, naming the key.
+    const fs::path f = write("sim_long.toml", variant_cycle("t_end_s = 5.0", "t_end_s = 1e9"));
+    const Run r = hmt_env("HMT_MEMORY_LIMIT_MB=64", "simulate " + f.string() + " --no-plot --out-dir " + (temp_dir() / "sim_long").string());
+    INFO(r.out);
+    CHECK(r.code == 2);
+    CHECK(r.out.find("simulation.output_interval_s = 0.1") != std::string::npos);
+    CHECK(r.out.find("needs") != std::string::npos);
+  }
 }
 
 TEST_CASE("hmt simulate: a malformed or unreachable trace names the trace file, line and column", "[cli][simulate][errors]") {

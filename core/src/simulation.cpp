@@ -17,6 +17,11 @@ template <class P> void PowertrainSpec<P>::validate() const {
 }
 template struct PowertrainSpec<double>;
 
+double series_bytes(const WorkCycle& cycle, const SimulationOptions& o) {
+  if (!(o.output_interval > 0)) return 0.0;
+  return (cycle.t_end / o.output_interval + 2.0) * double(series_columns().size()) * sizeof(double);
+}
+
 SimulationResult<double> simulate(const PowertrainSpec<double>& spec, const WorkCycle& cycle, const SimulationOptions& o) {
   spec.validate();
   return with_powertrain(spec, [&](const auto& pt) { return simulate<std::decay_t<decltype(pt)>, double>(pt, cycle, o); });

@@ -2,11 +2,10 @@
 
 #include <cmath>
 #include <filesystem>
-#include <sstream>
 
 #include <fmt/format.h>
 
-#include "hmt/csv.hpp"
+#include "hmt/io/csv_rows.hpp"
 #include "hmt/input_file.hpp"
 #include "hmt/io/toml_reader.hpp"
 #include "hmt/options.hpp"
@@ -290,59 +289,41 @@ void read_cycle(TableReader r, CycleProblem& p) {
 }  // namespace
 
 void parse_trace_csv(const std::string& text, const std::string& path, WorkCycle& cycle) {
-  const std::string shown = one_line(path);
-  std::stringstream in(text);
-  std::string line;
-  std::vector<std::string> head;
-  int n = 0, c_t = -1, c_v = -1, c_g = -1, c_f = -1;
+  CsvRows rows(text, path);
   Trace tr;
   PiecewiseLinear grade, load;
-  while (std::getline(in, line)) {
-    ++n;
-    const std::string trimmed = csv::trim(line);
-    if (trimmed.empty() || trimmed[0] == '#') continue;
-    const auto cells = csv::split(trimmed);
-    if (head.empty()) {
-      head = cells;
-      for (std::size_t i = 0; i < head.size(); ++i) {
-        const std::string& h = head[i];
-        int* slot = h == "t_s" ? &c_t : h == "v_kmh" ? &c_v : h == "grade_pct" ? &c_g : h == "F_kN" ? &c_f : nullptr;
-        if (!slot) throw ProblemError(fmt::format("{}:{}: column '{}': not one of t_s, v_kmh, grade_pct, F_kN", shown, n, one_line(h)));
-        if (*slot >= 0) throw ProblemError(fmt::format("{}:{}: column '{}' appears twice", shown, n, one_line(h)));
-        *slot = int(i);
+  int c_g = -1, c_f = -1;
+  if (rows.read_header()) {
+    int c_t = -1, c_v = -1;
+    for (std::size_t i = 0; i < rows.header().size(); ++i) {
+      const std::string& h = rows.header()[i];
+      int* slot = h == "t_s" ? &c_t : h == "v_kmh" ? &c_v : h == "grade_pct" ? &c_g : h == "F_kN" ? &c_f : nullptr;
+      if (!slot) rows.fail(fmt::format("column '{}': not one of t_s, v_kmh, grade_pct, F_kN", one_line(h)));
+      if (*slot >= 0) rows.fail(fmt::format("column '{}' appears twice", one_line(h)));
+      *slot = int(i);
+    }
+    if (c_t < 0 || c_v < 0) rows.fail("the header needs t_s and v_kmh");
+    while (rows.next()) {
+      const double t = rows.number(c_t), v = rows.number(c_v);
+      if (t < 0) rows.fail(fmt::format("t_s = {}: negative time", t));
+      if (!tr.speed.x.empty() && !(t > tr.speed.x.back()))
+        rows.fail(fmt::format("t_s = {}: does not follow {} (times must increase strictly)", t, tr.speed.x.back()));
+      if (v < 0 || v > 400) rows.fail(fmt::format("v_kmh = {}: must be in [0, 400]", v));
+      tr.speed.x.push_back(t);
+      tr.speed.y.push_back(v * units::kmh);
+      if (c_g >= 0) {
+        const double g = rows.number(c_g);
+        if (std::abs(g) > 100) rows.fail(fmt::format("grade_pct = {}: must be in [-100, 100]", g));
+        grade.x.push_back(t);
+        grade.y.push_back(g * 0.01);
       }
-      if (c_t < 0 || c_v < 0) throw ProblemError(fmt::format("{}:{}: the header needs t_s and v_kmh", shown, n));
-      continue;
-    }
-    if (cells.size() != head.size())
-      throw ProblemError(fmt::format("{}:{}: {} cells, the header has {}", shown, n, cells.size(), head.size()));
-    const auto num = [&](int col) {
-      const std::string& c = cells[std::size_t(col)];
-      double v = 0;
-      if (!csv::parse_number(c, v) || !std::isfinite(v))
-        throw ProblemError(fmt::format("{}:{}: {} = '{}': not a finite number", shown, n, head[std::size_t(col)], one_line(c)));
-      return v;
-    };
-    const double t = num(c_t), v = num(c_v);
-    if (t < 0) throw ProblemError(fmt::format("{}:{}: t_s = {}: negative time", shown, n, t));
-    if (!tr.speed.x.empty() && !(t > tr.speed.x.back()))
-      throw ProblemError(fmt::format("{}:{}: t_s = {}: does not follow {} (times must increase strictly)", shown, n, t,
-                                     tr.speed.x.back()));
-    if (v < 0 || v > 400) throw ProblemError(fmt::format("{}:{}: v_kmh = {}: must be in [0, 400]", shown, n, v));
-    tr.speed.x.push_back(t);
-    tr.speed.y.push_back(v * units::kmh);
-    if (c_g >= 0) {
-      const double g = num(c_g);
-      if (std::abs(g) > 100) throw ProblemError(fmt::format("{}:{}: grade_pct = {}: must be in [-100, 100]", shown, n, g));
-      grade.x.push_back(t);
-      grade.y.push_back(g * 0.01);
-    }
-    if (c_f >= 0) {
-      load.x.push_back(t);
-      load.y.push_back(num(c_f) * units::kN);
+      if (c_f >= 0) {
+        load.x.push_back(t);
+        load.y.push_back(rows.number(c_f) * units::kN);
+      }
     }
   }
-  if (tr.speed.x.size() < 2) throw ProblemError(fmt::format("{}: a trace needs at least two rows (t_s, v_kmh)", shown));
+  if (tr.speed.x.size() < 2) throw ProblemError(fmt::format("{}: a trace needs at least two rows (t_s, v_kmh)", rows.shown()));
   cycle.trace = tr;
   if (c_g >= 0) cycle.schedules.grade = grade;
   if (c_f >= 0) cycle.schedules.load_force = load;

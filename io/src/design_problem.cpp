@@ -8,6 +8,7 @@
 #include <fmt/format.h>
 
 #include "hmt/csv.hpp"
+#include "hmt/io/csv_rows.hpp"
 #include "hmt/options.hpp"
 #include "hmt/design/optimise.hpp"
 #include "hmt/io/toml_reader.hpp"
@@ -142,54 +143,31 @@ DutyPoint read_point(TableReader t, double default_omega_e, bool weighted) {
 }  // namespace
 
 std::vector<DutyPoint> parse_duty_csv(const std::string& text, const std::string& path, double default_omega_e) {
-  const std::string shown = one_line(path);
-  std::stringstream in(text);
-  std::string line;
-  std::vector<std::string> head;
+  CsvRows rows(text, path);
+  const std::string& shown = rows.shown();
   std::vector<DutyPoint> pts;
   std::vector<double> t;
-  int n = 0;
-  const auto col = [&](const char* name) {
-    for (std::size_t i = 0; i < head.size(); ++i)
-      if (head[i] == name) return int(i);
-    return -1;
-  };
-  while (std::getline(in, line)) {
-    ++n;
-    const std::string trimmed = csv::trim(line);
-    if (trimmed.empty() || trimmed[0] == '#') continue;
-    const auto cells = csv::split(trimmed);
-    if (head.empty()) {
-      head = cells;
-      if (col("v_kmh") < 0 || col("F_kN") < 0 || (col("weight") < 0) == (col("t_s") < 0))
-        throw ProblemError(fmt::format("{}:{}: header needs v_kmh, F_kN and one of weight, t_s", shown, n));
-      continue;
+  if (rows.read_header()) {
+    const int c_v = rows.column("v_kmh"), c_F = rows.column("F_kN"), c_w = rows.column("weight"), c_t = rows.column("t_s");
+    const int c_rpm = rows.column("engine_rpm"), c_label = rows.column("label");
+    if (c_v < 0 || c_F < 0 || (c_w < 0) == (c_t < 0)) rows.fail("header needs v_kmh, F_kN and one of weight, t_s");
+    while (rows.next()) {
+      DutyPoint p;
+      p.v = rows.number(c_v) * units::kmh;
+      if (!(p.v > 0)) rows.fail(fmt::format("v_kmh = {}: must be positive", p.v / units::kmh));
+      p.F = rows.number(c_F) * units::kN;
+      p.omega_e = c_rpm >= 0 ? rows.number(c_rpm) * units::rpm : default_omega_e;
+      if (!(p.omega_e > 0)) rows.fail("engine_rpm must be positive");
+      if (c_label >= 0) p.label = rows.cells()[std::size_t(c_label)];
+      if (c_w >= 0) {
+        p.weight = rows.number(c_w);
+        if (p.weight < 0) rows.fail(fmt::format("weight = {}: must not be negative", p.weight));
+      } else {
+        t.push_back(rows.number(c_t));
+        if (t.size() > 1 && !(t.back() > t[t.size() - 2])) rows.fail(fmt::format("t_s = {}: times must increase", t.back()));
+      }
+      pts.push_back(p);
     }
-    if (cells.size() != head.size())
-      throw ProblemError(fmt::format("{}:{}: {} cells, the header has {}", shown, n, cells.size(), head.size()));
-    const auto num = [&](const char* name) {
-      const std::string& c = cells[std::size_t(col(name))];
-      double v = 0;
-      if (!csv::parse_number(c, v) || !std::isfinite(v))
-        throw ProblemError(fmt::format("{}:{}: {} = '{}': not a finite number", shown, n, name, one_line(c)));
-      return v;
-    };
-    DutyPoint p;
-    p.v = num("v_kmh") * units::kmh;
-    if (!(p.v > 0)) throw ProblemError(fmt::format("{}:{}: v_kmh = {}: must be positive", shown, n, p.v / units::kmh));
-    p.F = num("F_kN") * units::kN;
-    p.omega_e = col("engine_rpm") >= 0 ? num("engine_rpm") * units::rpm : default_omega_e;
-    if (!(p.omega_e > 0)) throw ProblemError(fmt::format("{}:{}: engine_rpm must be positive", shown, n));
-    if (col("label") >= 0) p.label = cells[std::size_t(col("label"))];
-    if (col("weight") >= 0) {
-      p.weight = num("weight");
-      if (p.weight < 0) throw ProblemError(fmt::format("{}:{}: weight = {}: must not be negative", shown, n, p.weight));
-    } else {
-      t.push_back(num("t_s"));
-      if (t.size() > 1 && !(t.back() > t[t.size() - 2]))
-        throw ProblemError(fmt::format("{}:{}: t_s = {}: times must increase", shown, n, t.back()));
-    }
-    pts.push_back(p);
   }
   if (!t.empty()) {
     for (std::size_t i = 0; i < pts.size(); ++i) {

@@ -6,6 +6,7 @@
 #include "hmt/design/evaluator.hpp"
 #include "hmt/fitting/efficiency_map.hpp"
 #include "hmt/fitting/size_laws.hpp"
+#include "hmt/io/cycle_problem.hpp"
 #include "hmt/io/design_problem.hpp"
 #include "hmt/io/steady_run.hpp"
 #include "hmt/units.hpp"
@@ -81,6 +82,39 @@ void catalogue(const std::uint8_t* data, std::size_t size) {
       if (!(e.displacement_cm3 > 0 && e.speed_rpm > 0 && e.mass_kg > 0)) __builtin_trap();
   } catch (const fitting::MapError&) {
   }
+}
+
+void cycle_problem(const std::uint8_t* data, std::size_t size) {
+  io::CycleProblem p;
+  try {
+    p = io::parse_cycle_problem(text_of(data, size), HMT_FUZZ_DIR "/fuzz_cycle.toml");
+  } catch (const io::ProblemError&) {
+    return;
+  }
+  p.cycle.t_end = std::min(p.cycle.t_end, 0.2);
+  SimulationOptions& o = p.options;
+  o.integrator.step = std::max(o.integrator.step, 1e-3);
+  o.integrator.max_halvings = std::min(o.integrator.max_halvings, 4);
+  o.output_interval = 0;
+  SimulationResult<double> r;
+  try {
+    r = simulate(p.spec, p.cycle, o);
+  } catch (const std::invalid_argument&) {
+    return;  // a steady start the commands cannot hold: the command line's exit 2
+  }
+  if (r.ok() && !(std::isfinite(r.totals.residual) && std::isfinite(r.totals.E[energy::engine]))) __builtin_trap();
+}
+
+void trace_csv(const std::uint8_t* data, std::size_t size) {
+  WorkCycle c;
+  try {
+    io::parse_trace_csv(text_of(data, size), "fuzz_trace.csv", c);
+  } catch (const io::ProblemError&) {
+    return;
+  }
+  const PiecewiseLinear& v = c.trace->speed;
+  for (std::size_t k = 0; k < v.x.size(); ++k)
+    if (!std::isfinite(v.y[k]) || v.y[k] < 0 || (k > 0 && !(v.x[k] > v.x[k - 1]))) __builtin_trap();
 }
 
 }  // namespace hmt::fuzz

@@ -23,6 +23,10 @@ void design_problem(const std::uint8_t* data, std::size_t size);
 void efficiency_map(const std::uint8_t* data, std::size_t size);
 void duty_csv(const std::uint8_t* data, std::size_t size);
 void catalogue(const std::uint8_t* data, std::size_t size);
+// Cycle problem files (`hmt simulate`); one that reads runs its first 0.2 s (a step of at
+// least 1 ms, at most 4 halvings). Speed traces (CSV).
+void cycle_problem(const std::uint8_t* data, std::size_t size);
+void trace_csv(const std::uint8_t* data, std::size_t size);
 
 struct NamedTarget {
   const char* name;
@@ -33,7 +37,9 @@ inline const std::vector<NamedTarget>& targets() {
                                              {"design_problem", design_problem},
                                              {"efficiency_map", efficiency_map},
                                              {"duty_csv", duty_csv},
-                                             {"catalogue", catalogue}};
+                                             {"catalogue", catalogue},
+                                             {"cycle_problem", cycle_problem},
+                                             {"trace_csv", trace_csv}};
   return t;
 }
 

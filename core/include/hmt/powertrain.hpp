@@ -136,21 +136,13 @@ template <class Circuit, class B1, class B2, class P> struct Powertrain {
     const double i_fr = vehicle.final_drive, r_w = vehicle.wheel_radius;
     const V w_w = V(w_o / i_fr);
     const V v_r = V(w_w * r_w);
-    const V cos_t = V(one / num::sqrt(V(one + c.grade * c.grade))), sin_t = V(c.grade * cos_t);
-    const V s_v = vehicle.sign(v);
-    const V F_roll = V(vehicle.rolling_resistance * vehicle.mass * kGravity * cos_t * s_v);
-    const V F_aero = V(0.5 * vehicle.air_density * vehicle.cd_a * v * num::abs(v));
-    const V F_visc = V(vehicle.viscous * v);
-    const V F_grade = V(vehicle.mass * kGravity * sin_t);
-    const V F_draft = vehicle.draft_force(v);
-    const V F_resist = F_roll + F_aero + F_visc + F_grade + c.load_force + F_draft;
-    const V s_w = vehicle.sign(v_r);
-    const V M_wfric = V(vehicle.wheel_viscous * w_w + vehicle.wheel_coulomb * s_w);
-    const V M_brake = V(vehicle.brake_torque_max * c.brake * s_w);
+    const RoadForces<V> road = road_forces(v, c.grade);
+    const V F_resist = road.total(c.load_force);
+    const WheelTorques<V> wheel = wheel_torques(v_r, w_w, c.brake);
     V F_t;
     if (vehicle.tyre.slip) F_t = vehicle.tyre_force(v_r, v);
     else F_t = F_resist;  // rolling without slip: the tyre carries the resistances, inertia is in M
-    const V T_wheel = V(F_t * r_w + M_wfric + M_brake);  // torque the wheel shaft must be supplied
+    const V T_wheel = V(F_t * r_w + wheel.friction + wheel.brake);  // torque the wheel shaft must be supplied
     const V M_load = mesh_in(V(T_wheel / i_fr), w_o, vehicle.final_drive_efficiency);
 
     // Shaft accelerations: M·dq/dt = G.
@@ -185,15 +177,15 @@ template <class Circuit, class B1, class B2, class P> struct Powertrain {
       dq[energy::mech_path] = st.L_mech;
       dq[energy::relief_valve] = V(Q_r * dp);
       dq[energy::final_drive] = V(V(M_load - T_wheel / i_fr) * w_o);
-      dq[energy::wheel_friction] = V(M_wfric * w_w);
-      dq[energy::brakes] = V(M_brake * w_w);
+      dq[energy::wheel_friction] = V(wheel.friction * w_w);
+      dq[energy::brakes] = V(wheel.brake * w_w);
       dq[energy::tyre_slip] = vehicle.tyre.slip ? V(F_t * V(v_r - v)) : zero;
-      dq[energy::rolling] = V(F_roll * v);
-      dq[energy::aero] = V(F_aero * v);
-      dq[energy::vehicle_viscous] = V(F_visc * v);
+      dq[energy::rolling] = V(road.rolling * v);
+      dq[energy::aero] = V(road.aero * v);
+      dq[energy::vehicle_viscous] = V(road.viscous * v);
       dq[energy::work_load] = V(c.load_force * v);
-      dq[energy::work_draft] = V(F_draft * v);
-      dq[energy::work_grade] = V(F_grade * v);
+      dq[energy::work_draft] = V(road.draft * v);
+      dq[energy::work_grade] = V(road.grade * v);
       dq[energy::trans_in] = num::max(P_in, zero);
       dq[energy::trans_back] = num::max(V(-P_out), zero);
       dq[energy::trans_out] = num::max(P_out, zero);
@@ -222,7 +214,7 @@ template <class Circuit, class B1, class B2, class P> struct Powertrain {
       s.omega_w = w_w;
       s.F_t = F_t;
       s.F_resist = F_resist;
-      s.F_brake = V(M_brake / r_w);
+      s.F_brake = V(wheel.brake / r_w);
       s.slip = vehicle.tyre.slip ? V(V(v_r - v) / V(num::abs(v) + vehicle.tyre.e)) : zero;
       s.eps_1_cmd = c.eps_1;
       s.eps_2_cmd = c.eps_2;
@@ -233,18 +225,32 @@ template <class Circuit, class B1, class B2, class P> struct Powertrain {
     }
   }
 
+  // The forces on the vehicle at speed v [m/s] and grade tan θ, each against the motion
+  // (grade: against climbing), and the torques on the wheel at rim speed v_r and speed ω_w.
+  template <class V> struct RoadForces {
+    V rolling, aero, viscous, grade, draft;
+    V total(const V& load) const { return V(rolling + aero + viscous + grade + load + draft); }
+  };
+  template <class V> RoadForces<V> road_forces(const V& v, const V& grade) const {
+    const V one = num::constant<V>(1.0);
+    const V cos_t = V(one / num::sqrt(V(one + grade * grade))), sin_t = V(grade * cos_t);
+    return {V(vehicle.rolling_resistance * vehicle.mass * kGravity * cos_t * vehicle.sign(v)),
+            V(0.5 * vehicle.air_density * vehicle.cd_a * v * num::abs(v)), V(vehicle.viscous * v),
+            V(vehicle.mass * kGravity * sin_t), vehicle.draft_force(v)};
+  }
+  template <class V> struct WheelTorques { V friction, brake; };
+  template <class V> WheelTorques<V> wheel_torques(const V& v_r, const V& w_w, const V& brake) const {
+    const V s_w = vehicle.sign(v_r);
+    return {V(vehicle.wheel_viscous * w_w + vehicle.wheel_coulomb * s_w), V(vehicle.brake_torque_max * brake * s_w)};
+  }
+
   // The torque the output shaft must supply to hold the vehicle at speed v [m/s] against its
   // resistances, with no acceleration (the load of a steady operating point).
   template <class V> V steady_load_torque(const V& v, const Commands<V>& c) const {
-    const V one = num::constant<V>(1.0);
     const double i_fr = vehicle.final_drive, r_w = vehicle.wheel_radius;
-    const V cos_t = V(one / num::sqrt(V(one + c.grade * c.grade))), sin_t = V(c.grade * cos_t);
-    const V F = V(vehicle.rolling_resistance * vehicle.mass * kGravity * cos_t * vehicle.sign(v) +
-                  0.5 * vehicle.air_density * vehicle.cd_a * v * num::abs(v) + vehicle.viscous * v +
-                  vehicle.mass * kGravity * sin_t + c.load_force + vehicle.draft_force(v));
-    const V w_w = V(v / r_w), s_w = vehicle.sign(v);
-    const V T_wheel = V(F * r_w + vehicle.wheel_viscous * w_w + vehicle.wheel_coulomb * s_w +
-                        vehicle.brake_torque_max * c.brake * s_w);
+    const V w_w = V(v / r_w);
+    const WheelTorques<V> wheel = wheel_torques(v, w_w, c.brake);
+    const V T_wheel = V(road_forces(v, c.grade).total(c.load_force) * r_w + wheel.friction + wheel.brake);
     return mesh_in(V(T_wheel / i_fr), V(w_w * i_fr), vehicle.final_drive_efficiency);
   }
 
@@ -259,9 +265,6 @@ template <class Circuit, class B1, class B2, class P> struct Powertrain {
     return V(0.5 * loop.line_volume / bulk_modulus * x[state::dp] * x[state::dp]);
   }
 };
-
-// Coefficients (a_k, b_k) of one inertia's speed ω_k = a_k·ω_e + b_k·ω_o.
-template <class P> struct SpeedMap { P a, b; };
 
 template <class Circuit, class B1, class B2, class P> void Powertrain<Circuit, B1, B2, P>::reduce() {
   const P zero = num::constant<P>(0.0), one = num::constant<P>(1.0);

@@ -89,10 +89,8 @@ template <class PT, class V> Commands<V> cycle_commands(const PT& pt, const Work
   const double i_fr = pt.vehicle.final_drive, r_w = pt.vehicle.wheel_radius;
   const V w_o = constant<V>(v_ref * i_fr / r_w);
   const UnitSpeeds<V> w = unit_speeds(pt.circuit, m.omega_set, w_o);
-  const V rho = V(V(pt.D_2 * w.omega_2) / V(pt.D_1 * w.omega_1));
+  const V s_ff = schedule_of_ratio(V(V(pt.D_2 * w.omega_2) / V(pt.D_1 * w.omega_1)));
   const V one = constant<V>(1.0), two = constant<V>(2.0);
-  const V arho = num::abs(rho);
-  const V s_ff = num::select(num::le(arho, one), rho, V(num::sgn(rho) * V(two - one / arho)));
   const V s_raw = V(s_ff + d.k_p * err + y[state::driver]);
   const V s_cmd = num::clamp(s_raw, constant<V>(d.s_min), two);
   m.eps_1 = schedule_eps_1(s_cmd);
@@ -279,12 +277,20 @@ SimulationResult<V> simulate(const PT& pt, const WorkCycle& cycle, const Simulat
   T.eta_cycle = num::select(num::gt(through, num::constant<V>(0.0)), V(num::constant<V>(1.0) - trans / through),
                             num::constant<V>(0.0));
   res.stats = integrator.stats();
+  if (res.ok() && !std::isfinite(num::to_double(T.residual))) {
+    // Finite states with powers beyond what a double integrates (a machine far outside physics).
+    res.status = SimulationStatus::integrator_failure;
+    res.message = "the energy totals overflowed (non-finite): the machine's powers are beyond a double's range";
+  }
   return res;
 }
 
 }  // namespace hmt
 
 namespace hmt {
+
+// The memory the time series of a run will hold [bytes] (rows × columns × 8).
+double series_bytes(const WorkCycle& cycle, const SimulationOptions& o);
 
 // A run of a machine given as data (double), for the command line and the tests.
 SimulationResult<double> simulate(const PowertrainSpec<double>& spec, const WorkCycle& cycle, const SimulationOptions& o);

@@ -112,6 +112,15 @@ template <class V> HMT_INLINE V schedule_eps_2(const V& s, double rounding = 0.0
   return V(num::constant<V>(1.0) - 0.5 * (x + num::sqrt(V(x * x + rounding * rounding))));
 }
 
+// The schedule parameter whose settings (δ = 0) have ε_1/ε_2 = ρ: s = ρ for |ρ| ≤ 1 (ε_2 = 1),
+// else sgn(ρ)·(2 − 1/|ρ|) (ε_1 = ±1). Lossless flow continuity ε_1·D_1·ω_1 = ε_2·D_2·ω_2 gives
+// ρ = D_2·ω_2/(D_1·ω_1) for wanted unit speeds.
+template <class V> HMT_INLINE V schedule_of_ratio(const V& rho) {
+  const V one = num::constant<V>(1.0), two = num::constant<V>(2.0);
+  const V arho = num::abs(rho);
+  return num::select(num::le(arho, one), rho, V(num::sgn(rho) * V(two - one / arho)));
+}
+
 namespace detail {
 
 template <class V> inline constexpr bool needs_polish_v = !std::is_floating_point_v<V> && !num::is_lanes_v<V>;
@@ -219,12 +228,10 @@ template <class Circuit, class B1, class B2, class P> struct SteadyStateKernel {
   }
 
   template <class V> OperatingPoint<V> inverse(const V& w_e, const V& w_o, Load load, const V& target) const {
-    const V one = num::constant<V>(1.0), two = num::constant<V>(2.0);
+    const V two = num::constant<V>(2.0);
     const UnitSpeeds<V> w = unit_speeds(circuit, w_e, w_o);
     // Lossless settings: ε_1/ε_2 = D_2ω_2/(D_1ω_1), mapped onto the schedule.
-    const V rho = (D_2 * w.omega_2) / (D_1 * w.omega_1);
-    const V arho = num::abs(rho);
-    const V s0 = num::select(num::le(arho, one), rho, V(num::sgn(rho) * (two - one / arho)));
+    const V s0 = schedule_of_ratio(V((D_2 * w.omega_2) / (D_1 * w.omega_1)));
     const auto pressure_guess = [&](const V& s_guess) {
       const V a = schedule_eps_1(s_guess, options.schedule_rounding) * D_1, b = schedule_eps_2(s_guess, options.schedule_rounding) * D_2;
       return load == Load::engine_torque ? V(target / engine_torque_per_dp(circuit, a, b))

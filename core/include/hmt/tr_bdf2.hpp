@@ -230,8 +230,7 @@ template <class System, class V> class TrBdf2 {
           success[k] = true;
           continue;
         }
-        const int since = it;  // iterations of this lane so far
-        if (since > 0 && norm[k] > 0.25 * last_norm[k]) {
+        if (it > 0 && norm[k] > 0.25 * last_norm[k]) {
           if (refreshes[k] < max_refresh) {
             refresh[k] = true;
             ++refreshes[k];
