@@ -117,6 +117,7 @@ template <class PT> struct CycleSystem {
   template <class V> void f(double t, const V* y, V* dy, V* dq) const {
     const Commands<V> c = cycle_commands(pt, cycle, t, y);
     pt.rates(y, c, dy, dq);
+    if (!dq) return;
     if (cycle.trace) {
       const double v_ref = cycle.trace->speed(t);
       const V e = V(y[state::v] - v_ref);

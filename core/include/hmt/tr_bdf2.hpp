@@ -18,7 +18,8 @@
 // a lane's result equals its single run.
 //
 // System: static constexpr int kN, kQ; double scale(int i) const (the size of state i,
-// for the convergence test); template <class V> void f(double t, const V* y, V* dy, V* dq) const.
+// for the convergence test); template <class V> void f(double t, const V* y, V* dy, V* dq) const,
+// with dq null where only dy is wanted (the Jacobian and the Newton iterations).
 #include <array>
 #include <cmath>
 #include <cstdint>
@@ -140,7 +141,6 @@ template <class System, class V> class TrBdf2 {
   std::array<bool, L> jacobian(double t, const V* y, const V* f0, double h, std::array<Lu, L>& lu) {
     ++stats_.jacobians;
     std::array<V, N> yp, fp;
-    std::array<V, Q> gp;
     for (int j = 0; j < N; ++j) {
       for (int i = 0; i < N; ++i) yp[i] = y[i];
       std::array<double, L> delta{};
@@ -149,7 +149,7 @@ template <class System, class V> class TrBdf2 {
         delta[k] = 1e-7 * (std::abs(yj) + sys_.scale(j));
         detail::add_to_lane(yp[j], k, delta[k]);
       }
-      eval(t, yp.data(), fp.data(), gp.data());
+      eval(t, yp.data(), fp.data(), nullptr);
       for (int k = 0; k < L; ++k) {
         // The perturbation actually applied (round-off of y + δ).
         const double dj = detail::lane_value(yp[j], k) - detail::lane_value(y[j], k);
@@ -171,7 +171,6 @@ template <class System, class V> class TrBdf2 {
   void newton(double t, double h, const V* c, V* y, std::array<Lu, L>& lu, std::array<bool, L>& converged) {
     constexpr int max_refresh = 3;
     std::array<V, N> f, r, dy;
-    std::array<V, Q> g;
     std::array<bool, L> done{}, refresh{}, success{};
     bool polish_pass = false;
     std::array<double, L> last_norm{};
@@ -182,7 +181,7 @@ template <class System, class V> class TrBdf2 {
     const int max_it = opt_.max_newton * (1 + max_refresh) + (polish ? 1 : 0);
     for (int it = 0; it < max_it; ++it) {
       ++stats_.newton;
-      eval(t, y, f.data(), g.data());
+      eval(t, y, f.data(), nullptr);
       bool any_refresh = false;
       for (int k = 0; k < L; ++k) any_refresh = any_refresh || refresh[k];
       if (any_refresh) {
