@@ -17,3 +17,10 @@ target_compile_definitions(optimise PRIVATE HMT_PROBLEMS_DIR="${PROJECT_SOURCE_D
 if(HMT_BUILD_TESTS)
   add_test(NAME benchmark_optimise_check COMMAND optimise --check)
 endif()
+
+add_executable(cycle cycle.cpp)
+target_link_libraries(cycle PRIVATE hmt_io hmt_core hmt_options)
+target_compile_definitions(cycle PRIVATE HMT_PROBLEMS_DIR="${PROJECT_SOURCE_DIR}/problems")
+if(HMT_BUILD_TESTS)
+  add_test(NAME benchmark_cycle_check COMMAND cycle --check)
+endif()

@@ -18,7 +18,8 @@ add_executable(hmt_tests
   test_design.cpp
   test_hardening.cpp
   test_fuzz_regressions.cpp
-  test_dynamics.cpp)
+  test_dynamics.cpp
+  test_cycle_batch.cpp)
 add_subdirectory(fuzz)
 target_link_libraries(hmt_tests PRIVATE hmt_fuzz_targets hmt_core hmt_io hmt_fitting hmt_design Catch2::Catch2 Ceres::ceres NLopt::nlopt PkgConfig::IPOPT hmt_options)
 target_compile_definitions(hmt_tests PRIVATE
@@ -35,6 +36,6 @@ catch_discover_tests(hmt_tests)
 # The threaded tests alone (batch evaluation, thread pool, cancellation): what
 # scripts/tsan.sh builds and runs under ThreadSanitizer without the rest of the suite.
 if(HMT_THREADED_TESTS)
-  add_executable(hmt_threaded_tests main.cpp test_batch.cpp test_hardening.cpp)
+  add_executable(hmt_threaded_tests main.cpp test_batch.cpp test_hardening.cpp test_cycle_batch.cpp)
   target_link_libraries(hmt_threaded_tests PRIVATE hmt_core Catch2::Catch2 hmt_options)
 endif()

@@ -161,6 +161,7 @@ const char* to_string(SimulationStatus s) {
     case SimulationStatus::ok: return "ok";
     case SimulationStatus::integrator_failure: return "integrator_failure";
     case SimulationStatus::interrupted: return "interrupted";
+    case SimulationStatus::no_start: return "no_start";
   }
   return "?";
 }

@@ -34,6 +34,7 @@ struct EngineModelTwo {
   double P_max;  // [W] at ω_pp
   double w_pp;   // speed of peak power [rad/s]
   double w_pt;   // speed of peak torque [rad/s], < ω_pp
+  bool operator==(const EngineModelTwo&) const = default;
   double C2() const { return -P_max / (2.0 * w_pp * w_pp * (w_pp - w_pt)); }
   double C3() const { return P_max * (3.0 * w_pp - w_pt) / (2.0 * w_pp * w_pp); }
 };
@@ -46,6 +47,7 @@ struct Governor {
   double k_p = 0.05;        // PI: fuel fraction per rad/s of speed error
   double k_i = 0.5;         // PI: fuel fraction per rad of integrated speed error [1/(rad/s·s)]
   double t_antiwindup = 0.1;  // PI back-calculation time constant τ_aw [s]
+  bool operator==(const Governor&) const = default;
 };
 
 struct EngineDynamics {
@@ -57,6 +59,7 @@ struct EngineDynamics {
   double accessory_1 = 0.0126;              // a_1 [N·m·s/rad]
   Governor governor{};
   std::optional<Grid2> bsfc;                // ω [rad/s] × T [N·m] → BSFC [kg/J]
+  bool operator==(const EngineDynamics&) const = default;
 
   // Throws std::invalid_argument naming the field (a curve without points, ω_pt ≥ ω_pp, …).
   void validate() const;

@@ -18,6 +18,7 @@ struct LoopDynamics {
   double line_volume;        // V_0 [m³]
   double relief_pressure = std::numeric_limits<double>::infinity();  // p_c [Pa]
   double relief_slope = 0;   // G [m³/(s·Pa)]
+  bool operator==(const LoopDynamics&) const = default;
   void validate() const;     // throws std::invalid_argument naming the field
 
   template <class V> V relief_flow(const V& dp) const {
@@ -30,6 +31,7 @@ struct LoopDynamics {
 struct Actuator {
   double time_constant = 0;  // τ [s]; 0: ideal
   double rate_limit = std::numeric_limits<double>::infinity();  // r [1/s]
+  bool operator==(const Actuator&) const = default;
   void validate(const char* which) const;
   bool ideal() const { return time_constant == 0.0; }
   template <class V> V rate(const V& eps, const V& cmd) const {

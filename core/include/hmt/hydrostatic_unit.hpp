@@ -44,6 +44,7 @@ template <UnitRole role, class E, class V> HMT_INLINE num::mask_t<V> is_pumping(
 struct SignSmoothing {
   double omega = 0.0;
   double dp = 0.0;
+  bool operator==(const SignSmoothing&) const = default;
 };
 //
 // The exact sign counts |x| ≤ `still` as zero: a unit at standstill (or at zero pressure) has

@@ -188,6 +188,28 @@ template <class T> T pow(const T& x, double e) {
   else { using std::pow; return pow(x, T(e)); }
 }
 
+// tanh and log (Lanes: lane by lane; Jets by ADL).
+template <class T> HMT_INLINE T tanh(const T& x) {
+  if constexpr (std::is_floating_point_v<T>) return std::tanh(x);
+  else if constexpr (is_lanes_v<T>) {
+    Lanes r;
+    for (int k = 0; k < kLanes; ++k) r.set(k, std::tanh(x[k]));
+    return r;
+  } else { using std::tanh; return tanh(x); }
+}
+template <class T> T log(const T& x) {
+  if constexpr (std::is_floating_point_v<T>) return std::log(x);
+  else if constexpr (is_lanes_v<T>) {
+    Lanes r;
+    for (int k = 0; k < kLanes; ++k) r.set(k, std::log(x[k]));
+    return r;
+  } else { using std::log; return log(x); }
+}
+template <class T> T atanh(const T& x) {
+  const T one = constant<T>(1.0);
+  return T(0.5 * num::log(T(T(one + x) / T(one - x))));
+}
+
 // Sign: -1, 0, +1 (derivative zero everywhere).
 template <class T> HMT_INLINE T sgn(const T& x) {
   const T zero = constant<T>(0.0);

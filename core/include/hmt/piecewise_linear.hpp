@@ -14,6 +14,7 @@ namespace hmt {
 
 struct PiecewiseLinear {
   std::vector<double> x, y;  // x strictly increasing, at least one point
+  bool operator==(const PiecewiseLinear&) const = default;
 
   // Throws std::invalid_argument naming the first offending index (sizes differ, empty,
   // x not strictly increasing, a value not finite).
@@ -37,6 +38,7 @@ struct PiecewiseLinear {
 struct Grid2 {
   std::vector<double> x, y;  // axes, strictly increasing, at least two points each
   std::vector<double> z;     // z[i*y.size() + j] at (x[i], y[j])
+  bool operator==(const Grid2&) const = default;
   void validate(const std::string& what) const;
   template <class V> V at(const V& u, const V& w) const;
 };

@@ -71,6 +71,7 @@ struct Inertias {
   double unit_1 = 0, unit_2 = 0, output = 0;
   double sun = 0, ring = 0, carrier = 0;
   double planetary_ratio = 0;  // i0 = R/S; 0 when no member inertia is given
+  bool operator==(const Inertias&) const = default;
   void validate() const;
 };
 

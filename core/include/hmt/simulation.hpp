@@ -37,7 +37,9 @@ struct SeriesColumn {
 std::vector<SeriesColumn> series_columns();
 std::string integration_failure_message(double t, double h, int halvings);
 
-enum class SimulationStatus { ok, integrator_failure, interrupted };
+// no_start: start = steady and the commands at t = 0 have no steady point (batch runs; a
+// single run throws std::invalid_argument instead).
+enum class SimulationStatus { ok, integrator_failure, interrupted, no_start };
 const char* to_string(SimulationStatus s);
 
 // Totals of a run (SI). E[k] are the integrals of powertrain.hpp's energy list.
@@ -67,23 +69,33 @@ template <class V> struct SimulationResult {
 
 
 
-// The commands of a cycle at time t in state y.
-template <class PT, class V> Commands<V> cycle_commands(const PT& pt, const WorkCycle& c, double t, const V* y) {
+// The cycle's time functions at one instant (NaN v_ref without a trace).
+struct CycleInputs {
+  double omega_set, load_force, grade, brake, eps_1, eps_2, v_ref;
+};
+inline CycleInputs cycle_inputs(const WorkCycle& c, double t) {
+  const Schedules& s = c.schedules;
+  const bool trace = bool(c.trace);
+  return {s.engine_speed(t), s.load_force(t), s.grade(t), s.brake(t), trace ? 0.0 : s.eps_1(t), trace ? 0.0 : s.eps_2(t),
+          trace ? c.trace->speed(t) : std::numeric_limits<double>::quiet_NaN()};
+}
+
+// The commands of a cycle with inputs `in` in state y.
+template <class PT, class V> Commands<V> cycle_commands(const PT& pt, const WorkCycle& c, const CycleInputs& in, const V* y) {
   using num::constant;
   Commands<V> m;
-  const Schedules& s = c.schedules;
-  m.omega_set = constant<V>(s.engine_speed(t));
-  m.load_force = constant<V>(s.load_force(t));
-  m.grade = constant<V>(s.grade(t));
+  m.omega_set = constant<V>(in.omega_set);
+  m.load_force = constant<V>(in.load_force);
+  m.grade = constant<V>(in.grade);
   m.driver_rate = constant<V>(0.0);
   if (!c.trace) {
-    m.eps_1 = constant<V>(s.eps_1(t));
-    m.eps_2 = constant<V>(s.eps_2(t));
-    m.brake = constant<V>(s.brake(t));
+    m.eps_1 = constant<V>(in.eps_1);
+    m.eps_2 = constant<V>(in.eps_2);
+    m.brake = constant<V>(in.brake);
     return m;
   }
   const Driver& d = c.driver;
-  const double v_ref = c.trace->speed(t);
+  const double v_ref = in.v_ref;
   const V err = V(v_ref - y[state::v]);
   // Lossless feed-forward at the set engine speed (see work_cycle.hpp).
   const double i_fr = pt.vehicle.final_drive, r_w = pt.vehicle.wheel_radius;
@@ -97,8 +109,11 @@ template <class PT, class V> Commands<V> cycle_commands(const PT& pt, const Work
   m.eps_2 = schedule_eps_2(s_cmd);
   m.driver_rate = V(d.k_i * err + V(s_cmd - s_raw) / d.t_antiwindup);
   m.brake = num::clamp(V(d.k_brake * V(-err - d.brake_tolerance)), constant<V>(0.0), one);
-  m.brake = num::max(m.brake, constant<V>(s.brake(t)));
+  m.brake = num::max(m.brake, constant<V>(in.brake));
   return m;
+}
+template <class PT, class V> Commands<V> cycle_commands(const PT& pt, const WorkCycle& c, double t, const V* y) {
+  return cycle_commands(pt, c, cycle_inputs(c, t), y);
 }
 
 // The powertrain and its cycle as the integrator's system.
@@ -114,12 +129,23 @@ template <class PT> struct CycleSystem {
       default: return 1.0;
     }
   }
+  // The inputs at the last time asked for: the integrator evaluates each stage time many times.
+  mutable double cached_t = std::numeric_limits<double>::quiet_NaN();
+  mutable CycleInputs cached{};
+  const CycleInputs& inputs(double t) const {
+    if (!(t == cached_t)) {
+      cached = cycle_inputs(cycle, t);
+      cached_t = t;
+    }
+    return cached;
+  }
   template <class V> void f(double t, const V* y, V* dy, V* dq) const {
-    const Commands<V> c = cycle_commands(pt, cycle, t, y);
+    const CycleInputs& in = inputs(t);
+    const Commands<V> c = cycle_commands(pt, cycle, in, y);
     pt.rates(y, c, dy, dq);
     if (!dq) return;
     if (cycle.trace) {
-      const double v_ref = cycle.trace->speed(t);
+      const double v_ref = in.v_ref;
       const V e = V(y[state::v] - v_ref);
       dq[kQuadratures] = V(e * e);
       dq[kQuadratures + 1] = num::constant<V>(v_ref);
@@ -131,15 +157,18 @@ template <class PT> struct CycleSystem {
 
 // The initial state: engine at the set speed with the governor holding it unloaded,
 // vehicle at its start speed with the output shaft rolling with it, no pressure,
-// settings at their commands.
+// settings at their commands. With start = steady, the operating point of the commands
+// at t = 0 instead; a lane without one throws std::invalid_argument.
 template <class PT, class V> std::array<V, kStates> initial_state(const PT& pt, const WorkCycle& c) {
+  using num::constant;
+  constexpr int L = detail::lanes_of<V>;
   std::array<V, kStates> y{};
   const double w_set = c.schedules.engine_speed(0.0);
   const double v0 = c.trace ? c.trace->speed(0.0) : c.v_start;
-  for (auto& v : y) v = num::constant<V>(0.0);
-  y[state::omega_e] = num::constant<V>(w_set);
-  y[state::v] = num::constant<V>(v0);
-  y[state::omega_o] = num::constant<V>(v0 * pt.vehicle.final_drive / pt.vehicle.wheel_radius);
+  for (auto& v : y) v = constant<V>(0.0);
+  y[state::omega_e] = constant<V>(w_set);
+  y[state::v] = constant<V>(v0);
+  y[state::omega_o] = constant<V>(v0 * pt.vehicle.final_drive / pt.vehicle.wheel_radius);
   const Commands<V> m = cycle_commands(pt, c, 0.0, y.data());
   y[state::eps_1] = m.eps_1;
   y[state::eps_2] = m.eps_2;
@@ -148,25 +177,26 @@ template <class PT, class V> std::array<V, kStates> initial_state(const PT& pt, 
   const auto fuel_for = [&](const V& w, const V& M_in) {
     const V need = V(M_in + e.accessory_torque(w) + e.drag_torque(w));
     const V span = V(e.full_load_torque(w) + e.drag_torque(w));
-    return num::clamp(V(need / span), num::constant<V>(0.0), num::constant<V>(1.0));
+    return num::clamp(V(need / span), constant<V>(0.0), constant<V>(1.0));
   };
-  V u0 = fuel_for(y[state::omega_e], num::constant<V>(0.0));
+  V u0 = fuel_for(y[state::omega_e], constant<V>(0.0));
   if (c.start == WorkCycle::Start::steady) {
     // Fixed point over the load (which depends on the speed) and the governor's droop.
     SolverOptions so;
     so.sign_smoothing = pt.smoothing;
-    const SteadyStateKernel<decltype(pt.circuit), decltype(pt.loss_1), decltype(pt.loss_2), decltype(pt.D_1)> k{
-        pt.circuit, pt.loss_1, pt.loss_2, pt.D_1, pt.D_2, num::constant<decltype(pt.D_1)>(kInfinity),
-        num::constant<decltype(pt.D_1)>(kInfinity), {}, so};
+    using P = decltype(pt.D_1);
+    const SteadyStateKernel<decltype(pt.circuit), decltype(pt.loss_1), decltype(pt.loss_2), P> k{
+        pt.circuit, pt.loss_1, pt.loss_2, pt.D_1, pt.D_2, constant<P>(kInfinity), constant<P>(kInfinity), {}, so};
     const double i_fr = pt.vehicle.final_drive, r_w = pt.vehicle.wheel_radius;
     V w_e = y[state::omega_e];
-    V v = num::constant<V>(num::to_double(lossless_output_speed(pt.circuit, w_set, V(m.eps_1 * pt.D_1), V(m.eps_2 * pt.D_2))) *
-                           r_w / i_fr);
+    V v = V(lossless_output_speed(pt.circuit, constant<V>(w_set), V(m.eps_1 * pt.D_1), V(m.eps_2 * pt.D_2)) * (r_w / i_fr));
     OperatingPoint<V> op;
     for (int it = 0; it < 30; ++it) {
       op = k.forward(w_e, m.eps_1, m.eps_2, Load::output_torque, pt.steady_load_torque(v, m));
-      if (num::to_double(op.status) != 0.0) throw std::invalid_argument("start = steady: the commands at t = 0 have no steady operating point (" +
-                                                 status_text(int(num::to_double(op.status))) + ")");
+      for (int l = 0; l < L; ++l)
+        if (const double st = num::to_double(op.status, l); st != 0.0)
+          throw std::invalid_argument("start = steady: the commands at t = 0 have no steady operating point (" +
+                                      status_text(int(st)) + ")");
       v = V(op.omega_o * (r_w / i_fr));
       u0 = fuel_for(w_e, op.M_e);
       if (e.governor.kind == GovernorKind::droop) w_e = V(w_set * V(1.0 - e.governor.droop * u0));
@@ -177,10 +207,11 @@ template <class PT, class V> std::array<V, kStates> initial_state(const PT& pt, 
     y[state::dp] = op.dp;
     if (pt.vehicle.tyre.slip) {
       // The slip that carries the resistances: F = N·tanh(k·s/(|v| + e)).
-      const double F = num::to_double(pt.steady_load_torque(v, m)) * i_fr / r_w;
+      const V F = V(pt.steady_load_torque(v, m) * (i_fr / r_w));
       const double N = pt.vehicle.tyre.normal_force;
-      if (std::abs(F) >= N) throw std::invalid_argument("start = steady: the tyres cannot carry the load at t = 0");
-      const double slip = std::atanh(F / N) / pt.vehicle.tyre.k * (std::abs(num::to_double(v)) + pt.vehicle.tyre.e);
+      for (int l = 0; l < L; ++l)
+        if (std::abs(num::to_double(F, l)) >= N) throw std::invalid_argument("start = steady: the tyres cannot carry the load at t = 0");
+      const V slip = V(num::atanh(V(F / N)) * V(V(num::abs(v) + pt.vehicle.tyre.e) / pt.vehicle.tyre.k));
       y[state::v] = V(v - slip);
     }
   }
@@ -188,38 +219,55 @@ template <class PT, class V> std::array<V, kStates> initial_state(const PT& pt, 
   return y;
 }
 
-// Runs a cycle. Throws OptionError for invalid options, std::invalid_argument for an
-// invalid cycle; a failed or interrupted integration is a status, with the totals so far.
-template <class PT, class V = double>
-SimulationResult<V> simulate(const PT& pt, const WorkCycle& cycle, const SimulationOptions& o) {
+// The scalar of one lane's results: double for Lanes, V itself otherwise.
+template <class V> using lane_scalar_t = std::conditional_t<num::is_lanes_v<V>, double, V>;
+template <class V> lane_scalar_t<V> lane_of(const V& x, int k) {
+  if constexpr (num::is_lanes_v<V>) return x[k];
+  else return x;
+}
+
+// Runs a cycle for every lane of the powertrain (one lane for double and Jets; kLanes
+// designs in lockstep for Lanes, each with its own result equal to its single run: a lane
+// that fails stops, the others go on). The time series is recorded for a single lane only.
+// Throws OptionError for invalid options, std::invalid_argument for an invalid cycle or a
+// steady start that does not exist; a failed or interrupted integration is a status, with
+// the totals so far.
+template <class PT, class V>
+std::array<SimulationResult<lane_scalar_t<V>>, detail::lanes_of<V>> simulate_lanes(const PT& pt, const WorkCycle& cycle,
+                                                                                   const SimulationOptions& o) {
   o.validate();
   cycle.validate();
-  SimulationResult<V> res;
+  constexpr int L = detail::lanes_of<V>;
+  using R = lane_scalar_t<V>;
+  using Sys = CycleSystem<PT>;
+  std::array<SimulationResult<R>, L> res;
   const double h = o.integrator.step;
   const std::int64_t n = std::int64_t(std::ceil(cycle.t_end / h - 1e-9));
-  const std::int64_t every = o.output_interval > 0 ? std::int64_t(std::llround(o.output_interval / h)) : 0;
-  const CycleSystem<PT> sys{pt, cycle};
-  TrBdf2<CycleSystem<PT>, V> integrator(sys, o.integrator);
+  const std::int64_t every = (L == 1 && o.output_interval > 0) ? std::int64_t(std::llround(o.output_interval / h)) : 0;
+  const Sys sys{pt, cycle};  // one per run: it caches the inputs of the last time
+  TrBdf2<Sys, V> integrator(sys, o.integrator);
   std::array<V, kStates> y = initial_state<PT, V>(pt, cycle);
-  std::array<V, CycleSystem<PT>::kQ> q{};
+  std::array<V, Sys::kQ> q{};
   for (auto& v : q) v = num::constant<V>(0.0);
-  CycleTotals<V>& T = res.totals;
-  T.kinetic_start = pt.kinetic_energy(y.data());
-  T.hydraulic_start = pt.hydraulic_energy(y.data());
-  T.omega_e_min = num::to_double(y[state::omega_e]);
-  if (every > 0) res.columns = series_columns();
+  const V kinetic_start = pt.kinetic_energy(y.data()), hydraulic_start = pt.hydraulic_energy(y.data());
+  std::array<bool, L> alive{};
+  alive.fill(true);
+  std::array<double, L> t_stop{};
+  for (int k = 0; k < L; ++k) res[k].totals.omega_e_min = num::to_double(y[state::omega_e], k);
+  if (every > 0) res[0].columns = series_columns();
   const auto record = [&](double t) {
     if (every == 0) return;
     std::array<V, kStates> dy;
-    std::array<V, CycleSystem<PT>::kQ> dq;
+    std::array<V, Sys::kQ> dq;
     Signals<V> s;
     const Commands<V> c = cycle_commands(pt, cycle, t, y.data());
     pt.rates(y.data(), c, dy.data(), dq.data(), &s);
     const double v_ref = cycle.trace ? cycle.trace->speed(t) : std::numeric_limits<double>::quiet_NaN();
-    const auto put = [&](const V& x) { res.rows.push_back(num::to_double(x)); };
-    res.rows.push_back(t);
+    std::vector<double>& rows = res[0].rows;
+    const auto put = [&](const V& x) { rows.push_back(num::to_double(x)); };
+    rows.push_back(t);
     for (int i = 0; i < kStates; ++i) put(y[i]);
-    res.rows.push_back(v_ref);
+    rows.push_back(v_ref);
     put(s.eps_1_cmd); put(s.eps_2_cmd); put(s.omega_set); put(s.T_engine); put(s.u_fuel); put(s.M_acc);
     put(s.omega_1); put(s.omega_2); put(s.M_1); put(s.M_2); put(s.Q_1); put(s.Q_2); put(s.Q_relief);
     put(s.M_e); put(s.M_o); put(s.P_in); put(s.P_out); put(s.P_h); put(s.eta);
@@ -228,62 +276,93 @@ SimulationResult<V> simulate(const PT& pt, const WorkCycle& cycle, const Simulat
     put(dq[energy::engine]);
   };
   const auto track = [&](double t) {
-    T.dp_max = std::max(T.dp_max, std::abs(num::to_double(y[state::dp])));
-    const UnitSpeeds<double> w = unit_speeds(pt.circuit, num::to_double(y[state::omega_e]), num::to_double(y[state::omega_o]));
-    T.omega_1_max = std::max(T.omega_1_max, std::abs(w.omega_1));
-    T.omega_2_max = std::max(T.omega_2_max, std::abs(w.omega_2));
-    T.omega_e_min = std::min(T.omega_e_min, num::to_double(y[state::omega_e]));
-    if (cycle.trace) T.speed_error_max = std::max(T.speed_error_max, std::abs(num::to_double(y[state::v]) - cycle.trace->speed(t)));
-    const double relief = std::abs(num::to_double(pt.loop.relief_flow(y[state::dp])));
-    T.relief_flow_max = std::max(T.relief_flow_max, relief);
+    const UnitSpeeds<V> w = unit_speeds(pt.circuit, y[state::omega_e], y[state::omega_o]);
+    const V relief = pt.loop.relief_flow(y[state::dp]);
+    const double v_ref = cycle.trace ? cycle.trace->speed(t) : 0.0;
+    for (int k = 0; k < L; ++k) {
+      if (!alive[k]) continue;
+      CycleTotals<R>& T = res[k].totals;
+      T.dp_max = std::max(T.dp_max, std::abs(num::to_double(y[state::dp], k)));
+      T.omega_1_max = std::max(T.omega_1_max, std::abs(num::to_double(w.omega_1, k)));
+      T.omega_2_max = std::max(T.omega_2_max, std::abs(num::to_double(w.omega_2, k)));
+      T.omega_e_min = std::min(T.omega_e_min, num::to_double(y[state::omega_e], k));
+      if (cycle.trace) T.speed_error_max = std::max(T.speed_error_max, std::abs(num::to_double(y[state::v], k) - v_ref));
+      T.relief_flow_max = std::max(T.relief_flow_max, std::abs(num::to_double(relief, k)));
+    }
   };
   record(0.0);
   track(0.0);
   double t = 0.0;
   const std::int64_t report_every = std::max<std::int64_t>(1, n / 100);
-  for (std::int64_t k = 0; k < n; ++k) {
-    const double t_next = std::min(cycle.t_end, double(k + 1) * h);
-    const std::array<bool, 1> ok = integrator.step(t, t_next - t, y.data(), q.data());
-    if (!ok[0]) {
-      res.status = SimulationStatus::integrator_failure;
-      res.message = integration_failure_message(t, t_next - t, o.integrator.max_halvings);
-      break;
+  bool interrupted = false;
+  for (std::int64_t step = 0; step < n; ++step) {
+    const double t_next = std::min(cycle.t_end, double(step + 1) * h);
+    const std::array<bool, L> ok = integrator.step(t, t_next - t, y.data(), q.data(), alive);
+    bool any = false;
+    for (int k = 0; k < L; ++k) {
+      if (alive[k] && !ok[k]) {
+        alive[k] = false;
+        t_stop[k] = t;
+        res[k].status = SimulationStatus::integrator_failure;
+        res[k].message = integration_failure_message(t, t_next - t, o.integrator.max_halvings);
+      } else if (alive[k]) {
+        t_stop[k] = t_next;
+      }
+      any = any || alive[k];
     }
     t = t_next;
     track(t);
-    if (every > 0 && (k + 1) % every == 0) record(t);
-    if (o.progress && (k + 1) % report_every == 0) o.progress(double(k + 1) / double(n));
+    if (!any) break;
+    if (every > 0 && (step + 1) % every == 0) record(t);
+    if (o.progress && (step + 1) % report_every == 0) o.progress(double(step + 1) / double(n));
     if (o.cancel && o.cancel->load(std::memory_order_relaxed)) {
-      res.status = SimulationStatus::interrupted;
-      res.message = "interrupted";
+      interrupted = true;
       break;
     }
   }
-  T.t_end = t;
-  for (int k = 0; k < kQuadratures; ++k) T.E[k] = q[k];
-  T.speed_error_sq = q[kQuadratures];
-  T.trace_distance = q[kQuadratures + 1];
-  T.kinetic_end = pt.kinetic_energy(y.data());
-  T.hydraulic_end = pt.hydraulic_energy(y.data());
-  V losses = num::constant<V>(0.0), trans = num::constant<V>(0.0);
-  for (int k = kFirstLoss; k <= kLastLoss; ++k) {
-    losses = losses + T.E[k];
-    if (is_transmission_loss(k)) trans = trans + T.E[k];
-  }
-  T.loss_total = losses;
-  T.loss_transmission = trans;
-  const V work = T.E[energy::work_load] + T.E[energy::work_draft] + T.E[energy::work_grade];
-  T.residual = V(T.E[energy::engine] - (T.kinetic_end - T.kinetic_start) - (T.hydraulic_end - T.hydraulic_start) - work - losses);
-  const V through = V(T.E[energy::trans_in] + T.E[energy::trans_back]);
-  T.eta_cycle = num::select(num::gt(through, num::constant<V>(0.0)), V(num::constant<V>(1.0) - trans / through),
-                            num::constant<V>(0.0));
-  res.stats = integrator.stats();
-  if (res.ok() && !std::isfinite(num::to_double(T.residual))) {
-    // Finite states with powers beyond what a double integrates (a machine far outside physics).
-    res.status = SimulationStatus::integrator_failure;
-    res.message = "the energy totals overflowed (non-finite): the machine's powers are beyond a double's range";
+  const V kinetic_end = pt.kinetic_energy(y.data()), hydraulic_end = pt.hydraulic_energy(y.data());
+  for (int k = 0; k < L; ++k) {
+    SimulationResult<R>& r = res[k];
+    if (interrupted && alive[k]) {
+      r.status = SimulationStatus::interrupted;
+      r.message = "interrupted";
+    }
+    CycleTotals<R>& T = r.totals;
+    T.t_end = t_stop[k];
+    for (int i = 0; i < kQuadratures; ++i) T.E[i] = lane_of(q[i], k);
+    T.speed_error_sq = lane_of(q[kQuadratures], k);
+    T.trace_distance = lane_of(q[kQuadratures + 1], k);
+    T.kinetic_start = lane_of(kinetic_start, k);
+    T.kinetic_end = lane_of(kinetic_end, k);
+    T.hydraulic_start = lane_of(hydraulic_start, k);
+    T.hydraulic_end = lane_of(hydraulic_end, k);
+    R losses = num::constant<R>(0.0), trans = num::constant<R>(0.0);
+    for (int i = kFirstLoss; i <= kLastLoss; ++i) {
+      losses = losses + T.E[i];
+      if (is_transmission_loss(i)) trans = trans + T.E[i];
+    }
+    T.loss_total = losses;
+    T.loss_transmission = trans;
+    const R work = T.E[energy::work_load] + T.E[energy::work_draft] + T.E[energy::work_grade];
+    T.residual = R(T.E[energy::engine] - (T.kinetic_end - T.kinetic_start) - (T.hydraulic_end - T.hydraulic_start) - work - losses);
+    const R through = R(T.E[energy::trans_in] + T.E[energy::trans_back]);
+    T.eta_cycle = num::select(num::gt(through, num::constant<R>(0.0)), R(num::constant<R>(1.0) - trans / through),
+                              num::constant<R>(0.0));
+    r.stats = integrator.stats();
+    if (r.ok() && !std::isfinite(num::to_double(T.residual))) {
+      // Finite states with powers beyond what a double integrates (a machine far outside physics).
+      r.status = SimulationStatus::integrator_failure;
+      r.message = "the energy totals overflowed (non-finite): the machine's powers are beyond a double's range";
+    }
   }
   return res;
+}
+
+// One run (double or Jets) with its time series.
+template <class PT, class V = double>
+SimulationResult<V> simulate(const PT& pt, const WorkCycle& cycle, const SimulationOptions& o) {
+  static_assert(!num::is_lanes_v<V>, "lanes run through simulate_lanes");
+  return std::move(simulate_lanes<PT, V>(pt, cycle, o)[0]);
 }
 
 }  // namespace hmt

@@ -32,8 +32,12 @@ namespace hmt {
 struct IntegratorOptions {
   double step = 0.01;             // h [s]
   int max_newton = 10;            // iterations per stage before the step is halved; 2…100
-  double newton_tolerance = 1e-10;  // Newton stops when every |Δy_i| ≤ tol·(scale_i + |y_i|); (0, 1e-3]
+  double newton_tolerance = 1e-8;   // Newton stops when every |Δy_i| ≤ tol·(scale_i + |y_i|); (0, 1e-3]
   int max_halvings = 12;          // a step may be split down to h/2^12; 0…30
+  // Keep the iteration matrix from step to step while the step size is unchanged and Newton
+  // contracts fast (a slow lane gets a new one at once). Jets always take a fresh one: their
+  // derivative parts converge only as fast as the matrix is exact (one polishing iteration).
+  bool reuse_jacobian = true;
   void validate() const;          // throws OptionError naming the field
 };
 
@@ -49,6 +53,11 @@ template <class V> inline constexpr int lanes_of = num::is_lanes_v<V> ? kLanes :
 template <class V> double lane_value(const V& x, int k) {
   if constexpr (std::is_floating_point_v<V>) return x;
   else if constexpr (num::is_lanes_v<V>) return x[k];
+  else return x.a;
+}
+// The value part: the Jet's a, else the scalar itself.
+template <class V> auto value_of(const V& x) {
+  if constexpr (std::is_floating_point_v<V> || num::is_lanes_v<V>) return x;
   else return x.a;
 }
 template <class V> void add_to_lane(V& x, int k, double d) {
@@ -70,6 +79,7 @@ template <class V> num::mask_t<V> lane_mask(const bool* b) {
 template <int N> struct SmallLu {
   std::array<double, N * N> a{};
   std::array<int, N> perm{};
+  std::array<double, N> inv_diag{};
   bool factor() {
     for (int i = 0; i < N; ++i) perm[i] = i;
     for (int k = 0; k < N; ++k) {
@@ -88,19 +98,55 @@ template <int N> struct SmallLu {
           for (int j = k + 1; j < N; ++j) a[i * N + j] -= l * a[k * N + j];
       }
     }
+    for (int i = 0; i < N; ++i) inv_diag[i] = 1.0 / a[i * N + i];
     return true;
   }
   // x = A⁻¹·b for any scalar whose arithmetic with doubles is defined.
   template <class T> void solve(const T* b, T* x) const {
+    // Unrolled: N is small and fixed, and the triangular loops do not unroll by themselves.
+#pragma GCC unroll 16
     for (int i = 0; i < N; ++i) {
       T s = b[perm[i]];
+#pragma GCC unroll 16
       for (int j = 0; j < i; ++j) s = s - a[i * N + j] * x[j];
       x[i] = s;
     }
+#pragma GCC unroll 16
     for (int i = N - 1; i >= 0; --i) {
       T s = x[i];
+#pragma GCC unroll 16
       for (int j = i + 1; j < N; ++j) s = s - a[i * N + j] * x[j];
-      x[i] = T(s * (1.0 / a[i * N + i]));
+      x[i] = T(s * inv_diag[i]);
+    }
+  }
+};
+
+// The factors of kLanes matrices interleaved, so that the substitutions run on all lanes
+// at once (each lane keeps its own row permutation, applied to the right-hand side).
+template <int N> struct LaneLu {
+  std::array<Lanes, N * N> a;
+  std::array<Lanes, N> inv_diag;
+  std::array<std::array<int, N>, kLanes> perm;
+  void pack(const std::array<SmallLu<N>, kLanes>& lu) {
+    for (int k = 0; k < kLanes; ++k) {
+      for (int i = 0; i < N * N; ++i) a[i].set(k, lu[k].a[i]);
+      for (int i = 0; i < N; ++i) inv_diag[i].set(k, lu[k].inv_diag[i]);
+      perm[k] = lu[k].perm;
+    }
+  }
+  void solve(const Lanes* b, Lanes* x) const {
+    for (int i = 0; i < N; ++i)
+      for (int k = 0; k < kLanes; ++k) x[i].set(k, b[perm[k][i]][k]);
+#pragma GCC unroll 16
+    for (int i = 0; i < N; ++i)
+#pragma GCC unroll 16
+      for (int j = 0; j < i; ++j) x[i] = x[i] - a[i * N + j] * x[j];
+#pragma GCC unroll 16
+    for (int i = N - 1; i >= 0; --i) {
+      Lanes s = x[i];
+#pragma GCC unroll 16
+      for (int j = i + 1; j < N; ++j) s = s - a[i * N + j] * x[j];
+      x[i] = s * inv_diag[i];
     }
   }
 };
@@ -121,16 +167,34 @@ template <class System, class V> class TrBdf2 {
   // Advances (y, q) from t by h. Returns, per lane, whether the step succeeded (a lane that
   // failed even at the smallest half step keeps its state at t and reports false).
   std::array<bool, L> step(double t, double h, V* y, V* q) {
-    ++stats_.steps;
     std::array<bool, L> all{};
     all.fill(true);
-    return attempt(t, h, y, q, 0, all);
+    return step(t, h, y, q, all);
+  }
+  // Only the lanes in `active` advance; the others keep their state (and report true).
+  std::array<bool, L> step(double t, double h, V* y, V* q, const std::array<bool, L>& active) {
+    ++stats_.steps;
+    return attempt(t, h, y, q, 0, active);
   }
 
   const IntegratorStats& stats() const { return stats_; }
 
  private:
   using Lu = detail::SmallLu<N>;
+  using W = std::conditional_t<num::is_lanes_v<V>, Lanes, double>;  // the value part of V
+  // The iteration matrices of the lanes, and for Lanes their interleaved copy.
+  struct Matrices {
+    struct None {};
+    std::array<Lu, L> lu;
+    std::conditional_t<num::is_lanes_v<V>, detail::LaneLu<N>, None> packed;
+    void update() {
+      if constexpr (num::is_lanes_v<V>) packed.pack(lu);
+    }
+    void solve(const V* r, V* x) const {
+      if constexpr (num::is_lanes_v<V>) packed.solve(r, x);
+      else lu[0].solve(r, x);
+    }
+  };
 
   void eval(double t, const V* y, V* f, V* g) {
     ++stats_.rhs;
@@ -168,7 +232,7 @@ template <class System, class V> class TrBdf2 {
   // iteration contracts slowly (the Jacobian from the start of the step is far from the one
   // at the solution, as across the leakage's sign change at Δp = 0) gets a new Jacobian at
   // its current iterate, at most max_refresh times per stage.
-  void newton(double t, double h, const V* c, V* y, std::array<Lu, L>& lu, std::array<bool, L>& converged) {
+  void newton(double t, double h, const V* c, V* y, Matrices& mat, std::array<bool, L>& converged) {
     constexpr int max_refresh = 3;
     std::array<V, N> f, r, dy;
     std::array<bool, L> done{}, refresh{}, success{};
@@ -188,32 +252,26 @@ template <class System, class V> class TrBdf2 {
         std::array<Lu, L> fresh;
         const std::array<bool, L> factored = jacobian(t, y, f.data(), h, fresh);
         for (int k = 0; k < L; ++k)
-          if (refresh[k] && factored[k]) lu[k] = fresh[k];
+          if (refresh[k] && factored[k]) mat.lu[k] = fresh[k];
+        mat.update();
         refresh.fill(false);
       }
       for (int i = 0; i < N; ++i) r[i] = V(y[i] - c[i] - d * h * f[i]);
-      if constexpr (num::is_lanes_v<V>) {
-        for (int k = 0; k < L; ++k) {
-          std::array<double, N> rk, xk;
-          for (int i = 0; i < N; ++i) rk[i] = r[i][k];
-          lu[k].solve(rk.data(), xk.data());
-          for (int i = 0; i < N; ++i) dy[i].set(k, xk[i]);
-        }
-      } else {
-        lu[0].solve(r.data(), dy.data());
+      mat.solve(r.data(), dy.data());
+      // Scaled size of the update, max over the states; a non-finite value anywhere makes
+      // `poison` NaN (inf·0 and NaN·0 are NaN).
+      W m = num::constant<W>(0.0), poison = num::constant<W>(0.0);
+      for (int i = 0; i < N; ++i) {
+        const W di = detail::value_of(dy[i]), yi = detail::value_of(y[i]);
+        m = num::max(m, W(num::abs(di) / W(opt_.newton_tolerance * W(sys_.scale(i) + num::abs(yi)))));
+        poison = poison + W(di * 0.0) + W(yi * 0.0);
       }
       std::array<bool, L> ok{};
       std::array<double, L> norm{};
       for (int k = 0; k < L; ++k) {
-        bool finite = true;
-        double m = 0.0;
-        for (int i = 0; i < N; ++i) {
-          const double di = detail::lane_value(dy[i], k), yi = detail::lane_value(y[i], k);
-          if (!std::isfinite(di) || !std::isfinite(yi)) finite = false;
-          m = std::max(m, std::abs(di) / (opt_.newton_tolerance * (sys_.scale(i) + std::abs(yi))));
-        }
-        norm[k] = m;
-        ok[k] = m <= 1.0 && finite;
+        const bool finite = std::isfinite(num::to_double(poison, k));
+        norm[k] = num::to_double(m, k);
+        ok[k] = norm[k] <= 1.0 && finite;
         if (!finite) done[k] = true;  // a diverged lane stops (and is not converged)
       }
       std::array<bool, L> hold{};
@@ -256,17 +314,31 @@ template <class System, class V> class TrBdf2 {
     std::array<V, N> f0, f1, f2, c, y1, y2;
     std::array<V, Q> g0, g1, g2;
     eval(t, y, f0.data(), g0.data());
-    std::array<Lu, L> lu;
+    constexpr bool is_jet = !std::is_floating_point_v<V> && !num::is_lanes_v<V>;
+    // Steps of one size differ by round-off (t_{n+1} − t_n): the same size to 1e-9.
+    const bool reuse = opt_.reuse_jacobian && !is_jet && depth == 0 && std::abs(h - saved_h_) <= 1e-9 * h;
+    Matrices mat;
+    std::array<Lu, L>& lu = mat.lu;
     std::array<bool, L> ok = active;
-    const std::array<bool, L> factored = jacobian(t, y, f0.data(), h, lu);
-    for (int k = 0; k < L; ++k) ok[k] = ok[k] && factored[k];  // a singular matrix: half steps
+    bool need = false;
+    for (int k = 0; k < L; ++k) need = need || (active[k] && !(reuse && saved_[k]));
+    std::array<bool, L> factored{};
+    if (need) factored = jacobian(t, y, f0.data(), h, lu);
+    for (int k = 0; k < L; ++k) {
+      if (reuse && saved_[k]) {
+        lu[k] = saved_lu_[k];
+        factored[k] = true;
+      }
+      ok[k] = ok[k] && factored[k];  // a singular matrix: half steps
+    }
+    mat.update();
     // Stage 1: trapezoidal rule to t + γh, from the explicit Euler guess.
     for (int i = 0; i < N; ++i) {
       c[i] = V(y[i] + d * h * f0[i]);
       y1[i] = V(y[i] + gamma * h * f0[i]);
     }
     std::array<bool, L> conv1 = ok;
-    newton(t + gamma * h, h, c.data(), y1.data(), lu, conv1);
+    newton(t + gamma * h, h, c.data(), y1.data(), mat, conv1);
     eval(t + gamma * h, y1.data(), f1.data(), g1.data());
     // Stage 2: BDF2 to t + h, from the extrapolation of the stage-1 slope.
     for (int i = 0; i < N; ++i) {
@@ -274,7 +346,17 @@ template <class System, class V> class TrBdf2 {
       y2[i] = V(c[i] + d * h * f1[i]);
     }
     std::array<bool, L> conv2 = conv1;
-    newton(t + h, h, c.data(), y2.data(), lu, conv2);
+    newton(t + h, h, c.data(), y2.data(), mat, conv2);
+    if (depth == 0 && !is_jet && opt_.reuse_jacobian) {
+      // Keep the matrix (refreshed in Newton where it was slow) of each lane that converged.
+      if (!(std::abs(h - saved_h_) <= 1e-9 * h)) saved_.fill(false);
+      saved_h_ = h;
+      for (int k = 0; k < L; ++k)
+        if (active[k]) {
+          saved_[k] = conv2[k];
+          if (conv2[k]) saved_lu_[k] = lu[k];
+        }
+    }
     eval(t + h, y2.data(), f2.data(), g2.data());
 
     std::array<bool, L> good{}, retry{};
@@ -317,6 +399,9 @@ template <class System, class V> class TrBdf2 {
   const System& sys_;
   IntegratorOptions opt_;
   IntegratorStats stats_;
+  std::array<Lu, L> saved_lu_{};  // the iteration matrix of the last full step, per lane
+  std::array<bool, L> saved_{};
+  double saved_h_ = 0.0;
 };
 
 }  // namespace hmt

@@ -25,6 +25,7 @@ struct Draft {
   double A = 0.0, B = 0.0, C = 0.0; // machine parameters [N per unit width and depth], [·h/km], [·h²/km²]
   double width = 0.0;               // W: width [m] or number of rows/tools, as A, B, C are given
   double depth = 1.0;               // T: tillage depth [cm] (1 for implements without depth)
+  bool operator==(const Draft&) const = default;
   bool active() const { return width > 0.0 && (A != 0.0 || B != 0.0 || C != 0.0); }
 };
 
@@ -33,6 +34,7 @@ struct Tyre {
   double normal_force = 0; // N on the driven wheels [N]
   double k = 10.0;         // slip stiffness of eq 86 [-]
   double e = 0.1;          // regularisation of eq 86 [m/s]
+  bool operator==(const Tyre&) const = default;
 };
 
 struct VehicleDynamics {
@@ -52,6 +54,7 @@ struct VehicleDynamics {
   Draft draft{};
   double still_speed = 0.01;     // width of the smoothed Coulomb signs [m/s]
 
+  bool operator==(const VehicleDynamics&) const = default;
   void validate() const;  // throws std::invalid_argument naming the field
 
   // Smoothed sign of a speed v [m/s] (or a wheel speed scaled to m/s).
@@ -62,15 +65,8 @@ struct VehicleDynamics {
     return V(draft.F_i * draft.width * draft.depth * V(draft.A + draft.B * S + draft.C * V(S * S)) * sign(v));
   }
   template <class V> V tyre_force(const V& v_r, const V& v) const {
-    using std::tanh;
     const V s = V(tyre.k * V(v_r - v) / V(num::abs(v) + tyre.e));
-    if constexpr (num::is_lanes_v<V>) {
-      V r;
-      for (int k = 0; k < kLanes; ++k) r.set(k, tyre.normal_force * std::tanh(s[k]));
-      return r;
-    } else {
-      return V(tyre.normal_force * tanh(s));
-    }
+    return V(tyre.normal_force * num::tanh(s));
   }
 };
 
