@@ -726,7 +726,16 @@ std::string variant_cycle(const std::string& from, const std::string& to) { retu
 }  // namespace
 
 TEST_CASE("hmt simulate runs the shipped cycle problems: JSON totals with the contract fields, the audit closing", "[cli][simulate]") {
-  for (const char* name : {"thesis_scenario_1", "thesis_scenario_2", "thesis_working_cycle", "sort1_bus"}) {
+  // Every problem file with a [cycle] table: the energy audit closes to 1e-4 on each.
+  std::vector<std::string> names;
+  for (const auto& e : fs::directory_iterator(fs::path(HMT_SOURCE_DIR) / "problems"))
+    if (e.path().extension() == ".toml" && read(e.path()).find("\n[cycle]") != std::string::npos)
+      names.push_back(e.path().stem().string());
+  std::sort(names.begin(), names.end());
+  REQUIRE(names.size() >= 10);
+  for (const std::string& name_s : names) {
+    const char* name = name_s.c_str();
+    const bool trace = read(fs::path(HMT_SOURCE_DIR) / "problems" / (name_s + ".toml")).find("\ntrace = ") != std::string::npos;
     INFO(name);
     const fs::path out = temp_dir() / (std::string("sim_") + name);
     const Run r = hmt(std::string("simulate ") + HMT_SOURCE_DIR + "/problems/" + name + ".toml --format json --no-plot --quiet --out-dir " +
@@ -751,9 +760,9 @@ TEST_CASE("hmt simulate runs the shipped cycle problems: JSON totals with the co
       sum += v.get<double>();
     }
     CHECK(std::abs(sum - t["E_loss_J"].get<double>()) < 1e-9 * t["E_engine_J"].get<double>());
-    if (std::string(name) == "sort1_bus") {
+    if (trace) {
       for (const char* f : {"trace_distance_m", "speed_error_rms_kmh", "speed_error_max_kmh"}) CHECK(t.contains(f));
-      CHECK(t["speed_error_rms_kmh"].get<double>() < 2.0);
+      CHECK(t["speed_error_rms_kmh"].get<double>() < 2.0);  // the driver follows every shipped trace
     }
     const std::string csv = read(out / (std::string(name) + ".csv"));
     CHECK(csv.substr(0, csv.find('\n')).find("v_kmh") != std::string::npos);
@@ -813,7 +822,8 @@ TEST_CASE("hmt simulate: a malformed or unreachable trace names the trace file, 
       {"NaN speed", "t_s,v_kmh\n0,0\n1,nan\n", {":3:", "v_kmh = 'nan'"}},
       {"times not increasing", "t_s,v_kmh\n0,0\n2,5\n1,6\n", {":4:", "t_s = 1", "does not follow"}},
       {"duplicate time", "t_s,v_kmh\n0,0\n2,5\n2,6\n", {":4:", "t_s = 2"}},
-      {"negative speed", "t_s,v_kmh\n0,0\n1,-5\n", {":3:", "v_kmh = -5"}},
+      {"reversing without reverse = true", "t_s,v_kmh\n0,0\n1,-5\n", {"reverses", "-5.0", "reverse = true"}},
+      {"speed out of range", "t_s,v_kmh\n0,0\n1,-500\n", {":3:", "v_kmh = -500"}},
       {"missing column", "t_s,speed\n0,0\n", {":1:", "speed"}},
       {"ragged row", "t_s,v_kmh\n0,0\n1\n", {":3:", "1 cells"}},
       {"unreachable", "t_s,v_kmh\n0,0\n10,90\n20,0\n", {"reaches 90.0 km/h", "top speed"}},

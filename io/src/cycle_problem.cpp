@@ -273,8 +273,12 @@ void read_cycle(TableReader r, CycleProblem& p) {
       g.k_i = nonnegative(d, "k_i_per_km", g.k_i * 1e3) / 1e3;
       g.brake_tolerance = nonnegative(d, "brake_tolerance_kmh", g.brake_tolerance / units::kmh) * units::kmh;
       g.k_brake = nonnegative(d, "k_brake_per_kmh", g.k_brake * units::kmh) / units::kmh;
+      if (d.boolean("reverse", false)) g.s_min = -2.0;
       d.done();
     }
+    if (p.cycle.driver.s_min >= 0.0 && p.cycle.trace->speed.min_value() < 0.0)
+      r.fail("trace", fmt::format("{}: the trace reverses (v_kmh down to {:.1f}); set reverse = true in [cycle.driver]",
+                                  one_line(path.string()), p.cycle.trace->speed.min_value() / units::kmh));
   } else {
     if (r.has("driver")) r.fail("driver", "the driver follows a trace: give trace = \"FILE.csv\"");
     s.eps_1 = read_schedule(r, "eps_1", 1.0, -1.0, 1.0, 0.0);
@@ -308,7 +312,7 @@ void parse_trace_csv(const std::string& text, const std::string& path, WorkCycle
       if (t < 0) rows.fail(fmt::format("t_s = {}: negative time", t));
       if (!tr.speed.x.empty() && !(t > tr.speed.x.back()))
         rows.fail(fmt::format("t_s = {}: does not follow {} (times must increase strictly)", t, tr.speed.x.back()));
-      if (v < 0 || v > 400) rows.fail(fmt::format("v_kmh = {}: must be in [0, 400]", v));
+      if (!(std::abs(v) <= 400)) rows.fail(fmt::format("v_kmh = {}: must be in [-400, 400] (negative: reversing)", v));
       tr.speed.x.push_back(t);
       tr.speed.y.push_back(v * units::kmh);
       if (c_g >= 0) {
@@ -373,7 +377,7 @@ CycleProblem parse_cycle_problem(const std::string& text, const std::string& pat
     if (auto oc = std::get_if<OutputCoupled<double>>(&c)) {
       const double w_set = p.cycle.schedules.engine_speed.max_value();
       const double v_top = std::abs(lockup_ratio(*oc)) * w_set * p.spec.vehicle.wheel_radius / p.spec.vehicle.final_drive;
-      const double v_max = p.cycle.trace->speed.max_value();
+      const double v_max = std::max(p.cycle.trace->speed.max_value(), -p.cycle.trace->speed.min_value());
       if (v_max > v_top * 1.0001)
         throw ProblemError(fmt::format("{}: the trace reaches {:.1f} km/h; this transmission's top speed (lockup, ε_2 = 0, "
                                        "at {:.0f} rpm) is {:.1f} km/h",

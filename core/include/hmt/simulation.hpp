@@ -108,7 +108,9 @@ template <class PT, class V> Commands<V> cycle_commands(const PT& pt, const Work
   m.eps_1 = schedule_eps_1(s_cmd);
   m.eps_2 = schedule_eps_2(s_cmd);
   m.driver_rate = V(d.k_i * err + V(s_cmd - s_raw) / d.t_antiwindup);
-  m.brake = num::clamp(V(d.k_brake * V(-err - d.brake_tolerance)), constant<V>(0.0), one);
+  // Brakes when running faster than the trace in its direction (backwards when reversing).
+  const double dir = v_ref < 0.0 ? -1.0 : 1.0;
+  m.brake = num::clamp(V(d.k_brake * V(V(-dir * err) - d.brake_tolerance)), constant<V>(0.0), one);
   m.brake = num::max(m.brake, constant<V>(in.brake));
   return m;
 }

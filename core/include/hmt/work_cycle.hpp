@@ -9,8 +9,8 @@
 // ε_2 = 1 − max(|s| − 1, 0); steady_state.hpp), where s_ff is the lossless feed-forward: the
 // schedule parameter whose settings give the trace's output speed at the set engine speed
 // (ε_1·D_1·ω_1 = ε_2·D_2·ω_2). The feedback makes up for leakage and for the engine's droop.
-// The service brakes come on when the vehicle runs faster than the trace by more than
-// `brake_tolerance`: brake = clamp(k_b·(v − v_ref − tol), 0, 1).
+// The service brakes come on when the vehicle runs faster than the trace (in the trace's
+// direction) by more than `brake_tolerance`: brake = clamp(k_b·(±(v − v_ref) − tol), 0, 1).
 #include <optional>
 
 #include "hmt/piecewise_linear.hpp"
@@ -29,7 +29,7 @@ struct Driver {
   double k_p = 0.1;      // schedule parameter per m/s of speed error
   double k_i = 0.05;     // per m of integrated speed error
   double t_antiwindup = 0.5;  // [s]
-  double s_min = 0.0;    // lowest schedule parameter the driver asks for (0: no reverse)
+  double s_min = 0.0;    // lowest schedule parameter the driver asks for (0: no reverse; −2: full reverse)
   double k_brake = 1.0;  // brake fraction per m/s beyond the tolerance
   double brake_tolerance = 0.1;  // [m/s]
 };
