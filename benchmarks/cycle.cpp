@@ -4,6 +4,11 @@
 //   2. design-seconds per wall second for batches of 1, 8, 64 and 1024 designs around the
 //      first problem's machine (displacements and the unit-side ratio varied, fixed seed),
 //      on 1 and 2 threads;
+//   3. the same cycles through CVODE (BDF) side by side: wall time, ratio, and how far each
+//      run's energies are from CVODE at tight tolerance;
+//   4. the convergence study that chooses the step: TR-BDF2 at steps 0.04 … 0.0025 s against
+//      CVODE at rtol 1e-10, the error in the engine energy and the largest in any component
+//      (relative to the engine energy), and the observed order.
 //
 //   cycle [--problems A.toml,B.toml] [--max-batch N] [--check]
 //
@@ -20,6 +25,7 @@
 #include <string>
 #include <vector>
 
+#include "hmt/cvode_reference.hpp"
 #include "hmt/cycle_batch.hpp"
 #include "hmt/io/cycle_problem.hpp"
 
@@ -137,6 +143,71 @@ int main(int argc, char** argv) {
         }
       }
       std::printf("%8zu %8d %10.3f %18.0f %10d\n", n, threads, wall, seconds / wall, failed);
+    }
+  }
+  // 3. CVODE side by side.
+  std::printf("\n3. CVODE (BDF, dense Jacobian by differences) on the same cycles\n");
+  std::printf("%-34s %-18s %10s %9s %10s %14s\n", "problem", "integrator", "wall s", "steps", "× TR-BDF2", "max |ΔE|/E_e");
+  const auto max_diff = [](const CycleTotals<double>& a, const CycleTotals<double>& b) {
+    double m = 0;
+    for (int k = 0; k < kQuadratures; ++k)
+      if (k != energy::distance && k != energy::fuel) m = std::max(m, std::abs(a.E[k] - b.E[k]));
+    return m / std::abs(b.E[energy::engine]);
+  };
+  for (const io::CycleProblem& cp : loaded) {
+    ReferenceOptions tight;
+    tight.rtol = tight.atol = 1e-10;
+    auto t0 = Clock::now();
+    const SimulationResult<double> ref = simulate_reference(cp.spec, cp.cycle, tight);
+    const double w_ref = seconds_since(t0);
+    if (!ref.ok()) {
+      std::fprintf(stderr, "cycle: CVODE on %s: %s\n", cp.name.c_str(), ref.message.c_str());
+      ok = false;
+      continue;
+    }
+    t0 = Clock::now();
+    const SimulationResult<double> prod = simulate(cp.spec, cp.cycle, cp.options);
+    const double w_prod = seconds_since(t0);
+    const std::string name = cp.name.substr(0, 34);
+    std::printf("%-34s %-18s %10.4f %9lld %10.2f %14.2e\n", name.c_str(), "TR-BDF2", w_prod, (long long)prod.stats.steps, 1.0,
+                max_diff(prod.totals, ref.totals));
+    if (max_diff(prod.totals, ref.totals) > 1e-4) ok = false;
+    for (double rtol : {1e-4, 1e-6, 1e-8}) {
+      ReferenceOptions o;
+      o.rtol = o.atol = rtol;
+      t0 = Clock::now();
+      const SimulationResult<double> r = simulate_reference(cp.spec, cp.cycle, o);
+      const double w = seconds_since(t0);
+      char label[32];
+      std::snprintf(label, sizeof label, "CVODE rtol %.0e", rtol);
+      std::printf("%-34s %-18s %10.4f %9lld %10.2f %14.2e\n", name.c_str(), label, w, (long long)r.stats.steps, w / w_prod,
+                  r.ok() ? max_diff(r.totals, ref.totals) : NAN);
+    }
+    std::printf("%-34s %-18s %10.4f %9lld %10.2f %14s\n", name.c_str(), "CVODE rtol 1e-10", w_ref, (long long)ref.stats.steps,
+                w_ref / w_prod, "(reference)");
+    if (check) break;
+  }
+
+  // 4. Convergence study on each problem.
+  for (const io::CycleProblem& cp : loaded) {
+    if (check) break;
+    ReferenceOptions tight;
+    tight.rtol = tight.atol = 1e-10;
+    const SimulationResult<double> ref = simulate_reference(cp.spec, cp.cycle, tight);
+    std::printf("\n4. convergence of TR-BDF2 against CVODE rtol 1e-10 on '%s'\n", cp.name.c_str());
+    std::printf("%8s %14s %8s %16s %12s\n", "step s", "|ΔE_e|/E_e", "order", "max |ΔE_k|/E_e", "real time ×");
+    double last = NAN;
+    for (double h : {0.04, 0.02, 0.01, 0.005, 0.0025}) {
+      SimulationOptions o = cp.options;
+      o.integrator.step = h;
+      o.output_interval = 0.0;
+      const auto t0 = Clock::now();
+      const SimulationResult<double> r = simulate(cp.spec, cp.cycle, o);
+      const double w = seconds_since(t0);
+      const double e = std::abs(r.totals.E[energy::engine] - ref.totals.E[energy::engine]) / ref.totals.E[energy::engine];
+      std::printf("%8.4f %14.2e %8.2f %16.2e %12.0f\n", h, e, std::isfinite(last) ? std::log2(last / e) : NAN,
+                  max_diff(r.totals, ref.totals), r.totals.t_end / w);
+      last = e;
     }
   }
   return ok ? 0 : 1;

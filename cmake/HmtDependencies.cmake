@@ -9,3 +9,13 @@ find_package(tomlplusplus REQUIRED CONFIG)
 find_package(CLI11 REQUIRED CONFIG)
 find_package(nlohmann_json 3 REQUIRED CONFIG)
 find_package(fmt REQUIRED CONFIG)
+# libsundials-dev: CVODE, the reference integrator of the dynamic model (tests, benchmark).
+# Found by its libraries: SUNDIALS' own CMake package pulls in MPI, hypre and PETSc.
+find_path(SUNDIALS_INCLUDE_DIR cvode/cvode.h REQUIRED)
+foreach(lib cvode nvecserial sunmatrixdense sunlinsoldense)
+  find_library(SUNDIALS_${lib}_LIBRARY sundials_${lib} REQUIRED)
+  list(APPEND SUNDIALS_LIBRARIES ${SUNDIALS_${lib}_LIBRARY})
+endforeach()
+add_library(hmt_sundials INTERFACE)
+target_include_directories(hmt_sundials SYSTEM INTERFACE ${SUNDIALS_INCLUDE_DIR})
+target_link_libraries(hmt_sundials INTERFACE ${SUNDIALS_LIBRARIES})

@@ -19,3 +19,7 @@ if(HMT_NATIVE)
   # Public: callers that inline the templated kernels must agree on the lane width.
   target_compile_options(hmt_core PUBLIC -march=native)
 endif()
+
+# hmt_reference: the CVODE reference integrator of the dynamic model (tests, benchmarks).
+add_library(hmt_reference src/cvode_reference.cpp)
+target_link_libraries(hmt_reference PUBLIC hmt_core PRIVATE hmt_sundials hmt_options)

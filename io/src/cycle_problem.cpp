@@ -230,7 +230,7 @@ void read_simulation(TableReader r, CycleProblem& p, bool has_trace) {
   if (t_end) p.cycle.t_end = *t_end;
   else if (!has_trace) r.fail("t_end_s", "missing (the run's length; a trace gives its own)");
   IntegratorOptions& i = p.options.integrator;
-  i.step = r.optional_positive("step_s").value_or(0.01);
+  i.step = r.optional_positive("step_s").value_or(0.02);
   if (i.step > 1.0) r.fail("step_s", "must be at most 1 s (the loop pressure moves in milliseconds)");
   p.options.output_interval = nonnegative(r, "output_interval_s", std::max(0.1, i.step));
   if (p.options.output_interval > 0) {

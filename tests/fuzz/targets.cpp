@@ -114,7 +114,7 @@ void trace_csv(const std::uint8_t* data, std::size_t size) {
   }
   const PiecewiseLinear& v = c.trace->speed;
   for (std::size_t k = 0; k < v.x.size(); ++k)
-    if (!std::isfinite(v.y[k]) || v.y[k] < 0 || (k > 0 && !(v.x[k] > v.x[k - 1]))) __builtin_trap();
+    if (!(std::abs(v.y[k]) <= 400 * units::kmh) || (k > 0 && !(v.x[k] > v.x[k - 1]))) __builtin_trap();  // reversing: v < 0
 }
 
 }  // namespace hmt::fuzz

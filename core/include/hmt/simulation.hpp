@@ -228,6 +228,23 @@ template <class V> lane_scalar_t<V> lane_of(const V& x, int k) {
   else return x;
 }
 
+// The sums of a run's totals from its energies and its start and end states: losses, the
+// transmission's losses, the audit's residual and the cycle efficiency.
+template <class R> void close_totals(CycleTotals<R>& T) {
+  R losses = num::constant<R>(0.0), trans = num::constant<R>(0.0);
+  for (int i = kFirstLoss; i <= kLastLoss; ++i) {
+    losses = losses + T.E[i];
+    if (is_transmission_loss(i)) trans = trans + T.E[i];
+  }
+  T.loss_total = losses;
+  T.loss_transmission = trans;
+  const R work = T.E[energy::work_load] + T.E[energy::work_draft] + T.E[energy::work_grade];
+  T.residual = R(T.E[energy::engine] - (T.kinetic_end - T.kinetic_start) - (T.hydraulic_end - T.hydraulic_start) - work - losses);
+  const R through = R(T.E[energy::trans_in] + T.E[energy::trans_back]);
+  T.eta_cycle = num::select(num::gt(through, num::constant<R>(0.0)), R(num::constant<R>(1.0) - trans / through),
+                            num::constant<R>(0.0));
+}
+
 // Runs a cycle for every lane of the powertrain (one lane for double and Jets; kLanes
 // designs in lockstep for Lanes, each with its own result equal to its single run: a lane
 // that fails stops, the others go on). The time series is recorded for a single lane only.
@@ -338,18 +355,7 @@ std::array<SimulationResult<lane_scalar_t<V>>, detail::lanes_of<V>> simulate_lan
     T.kinetic_end = lane_of(kinetic_end, k);
     T.hydraulic_start = lane_of(hydraulic_start, k);
     T.hydraulic_end = lane_of(hydraulic_end, k);
-    R losses = num::constant<R>(0.0), trans = num::constant<R>(0.0);
-    for (int i = kFirstLoss; i <= kLastLoss; ++i) {
-      losses = losses + T.E[i];
-      if (is_transmission_loss(i)) trans = trans + T.E[i];
-    }
-    T.loss_total = losses;
-    T.loss_transmission = trans;
-    const R work = T.E[energy::work_load] + T.E[energy::work_draft] + T.E[energy::work_grade];
-    T.residual = R(T.E[energy::engine] - (T.kinetic_end - T.kinetic_start) - (T.hydraulic_end - T.hydraulic_start) - work - losses);
-    const R through = R(T.E[energy::trans_in] + T.E[energy::trans_back]);
-    T.eta_cycle = num::select(num::gt(through, num::constant<R>(0.0)), R(num::constant<R>(1.0) - trans / through),
-                              num::constant<R>(0.0));
+    close_totals(T);
     r.stats = integrator.stats();
     if (r.ok() && !std::isfinite(num::to_double(T.residual))) {
       // Finite states with powers beyond what a double integrates (a machine far outside physics).

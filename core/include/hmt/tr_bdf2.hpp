@@ -30,7 +30,7 @@
 namespace hmt {
 
 struct IntegratorOptions {
-  double step = 0.01;             // h [s]
+  double step = 0.02;             // h [s]
   int max_newton = 10;            // iterations per stage before the step is halved; 2…100
   double newton_tolerance = 1e-8;   // Newton stops when every |Δy_i| ≤ tol·(scale_i + |y_i|); (0, 1e-3]
   int max_halvings = 12;          // a step may be split down to h/2^12; 0…30
