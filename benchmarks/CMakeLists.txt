@@ -19,7 +19,7 @@ if(HMT_BUILD_TESTS)
 endif()
 
 add_executable(cycle cycle.cpp)
-target_link_libraries(cycle PRIVATE hmt_io hmt_reference hmt_core hmt_options)
+target_link_libraries(cycle PRIVATE hmt_io hmt_design hmt_reference hmt_core hmt_options)
 target_compile_definitions(cycle PRIVATE HMT_PROBLEMS_DIR="${PROJECT_SOURCE_DIR}/problems")
 if(HMT_BUILD_TESTS)
   add_test(NAME benchmark_cycle_check COMMAND cycle --check)

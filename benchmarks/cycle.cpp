@@ -8,7 +8,9 @@
 //      run's energies are from CVODE at tight tolerance;
 //   4. the convergence study that chooses the step: TR-BDF2 at steps 0.04 … 0.0025 s against
 //      CVODE at rtol 1e-10, the error in the engine energy and the largest in any component
-//      (relative to the engine energy), and the observed order.
+//      (relative to the engine energy), and the observed order;
+//   5. a design problem on a work cycle (problems/wheel_loader_cycle_design.toml) solved by
+//      Ipopt (exact Jet gradients through the time steps) and NLopt: wall time, evaluations.
 //
 //   cycle [--problems A.toml,B.toml] [--max-batch N] [--check]
 //
@@ -27,7 +29,10 @@
 
 #include "hmt/cvode_reference.hpp"
 #include "hmt/cycle_batch.hpp"
+#include "hmt/design/cycle_evaluator.hpp"
+#include "hmt/design/optimise.hpp"
 #include "hmt/io/cycle_problem.hpp"
+#include "hmt/io/design_problem.hpp"
 
 using namespace hmt;
 using Clock = std::chrono::steady_clock;
@@ -208,6 +213,34 @@ int main(int argc, char** argv) {
       std::printf("%8.4f %14.2e %8.2f %16.2e %12.0f\n", h, e, std::isfinite(last) ? std::log2(last / e) : NAN,
                   max_diff(r.totals, ref.totals), r.totals.t_end / w);
       last = e;
+    }
+  }
+  // 5. A cycle-objective design problem.
+  {
+    const io::DesignFile f = io::load_design_problem(dir + "/wheel_loader_cycle_design.toml");
+    const design::CycleEvaluator ev(f.problem, f.problem.objective);
+    const std::vector<double> x0 = f.problem.space.base_point();
+    std::printf("\n5. '%s' (%d free variables, %.0f s cycle)\n", f.problem.name.c_str(), ev.n(), f.problem.cycle->cycle.t_end);
+    const auto rate = [&](bool derivatives) {
+      int k = 0;
+      const auto t0 = Clock::now();
+      while (seconds_since(t0) < (check ? 0.05 : 0.5)) {
+        ev.evaluate(x0.data(), derivatives);
+        ++k;
+      }
+      return k / seconds_since(t0);
+    };
+    std::printf("   evaluations per second: %.1f (double), %.1f (with Jet gradients)\n", rate(false), rate(true));
+    std::printf("%-20s %-16s %14s %14s %8s %8s %9s\n", "solver", "status", "objective kJ", "base kJ", "evals", "grads", "wall s");
+    const design::Evaluation base = ev.evaluate(x0.data(), false);
+    for (const char* s : {"ipopt", "nlopt"}) {
+      if (check && std::string(s) == "nlopt") break;
+      design::SolverSpec spec;
+      spec.solver = design::SolverChoice::parse(s);
+      const design::RunResult r = design::optimise(ev, f.problem.space, spec);
+      std::printf("%-20s %-16s %14.3f %14.3f %8d %8d %9.3f\n", r.solver.c_str(), design::to_string(r.status), r.eval.objective,
+                  base.objective, r.evaluations, r.gradient_evaluations, r.wall_s);
+      if (!r.is_success()) ok = false;
     }
   }
   return ok ? 0 : 1;

@@ -51,6 +51,7 @@ int main(int argc, char** argv) {
   for (const auto& f : files) {
     const io::DesignFile file = io::load_design_problem(f.string());
     const design::DesignProblem& p = file.problem;
+    if (p.cycle) continue;  // designs on a work cycle: benchmarks/cycle
     const design::DutyEvaluator ev(p, p.objective);
     for (const std::string& s : solvers) {
       design::SolverSpec spec;

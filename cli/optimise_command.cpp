@@ -13,6 +13,7 @@
 
 #include "commands.hpp"
 #include "interrupt.hpp"
+#include "hmt/design/cycle_evaluator.hpp"
 #include "hmt/design/optimise.hpp"
 #include "hmt/io/design_problem.hpp"
 #include "hmt/io/gnuplot.hpp"
@@ -155,6 +156,124 @@ std::string plot_design(const OptimiseArgs& a, const design::DutyEvaluator& ev_b
   return png;
 }
 
+// A design judged on a work cycle: the cycle evaluator, the same solvers, a report of the
+// cycle figures of the base design and the optimum.
+int run_cycle_design(const OptimiseArgs& a, const io::DesignFile& file, const design::SolverSpec& spec) {
+  const design::DesignProblem& p = file.problem;
+  std::optional<design::CycleEvaluator> ev;
+  try {
+    ev.emplace(p, p.objective);
+  } catch (const std::invalid_argument& e) {
+    std::cerr << "hmt optimise: " << a.problem << ": " << e.what() << "\n";
+    return kExitBadInput;
+  }
+  const std::vector<double> x_base = p.space.base_point();
+  const design::Evaluation base = ev->evaluate(x_base.data(), false);
+  design::RunResult r;
+  try {
+    r = design::optimise(*ev, p.space, spec);
+  } catch (const std::invalid_argument& e) {
+    std::cerr << "hmt optimise: " << e.what() << "\n";
+    return kExitBadInput;
+  }
+  const bool failed = r.status == design::RunStatus::evaluation_error;
+  const bool base_ok = base.solved && base.max_violation() <= design::kFeasibilityTolerance;
+  const std::vector<std::string> names = ev->figure_names();
+  const auto figures = [&](const design::Evaluation& e) {
+    nlohmann::json j = nlohmann::json::object();
+    for (std::size_t k = 0; k < names.size() && k < e.figures.size(); ++k) j[names[k]] = e.figures[k];
+    return j;
+  };
+  nlohmann::json j;
+  j["problem"] = a.problem;
+  j["name"] = p.name;
+  j["status"] = design::to_string(r.status);
+  j["solver"] = r.solver;
+  j["solver_status"] = r.solver_status;
+  if (failed) j["error"] = r.error;
+  j["objective"] = r.eval.solved ? nlohmann::json(r.eval.objective) : nlohmann::json(nullptr);
+  const design::CycleObjective co = p.cycle->objective;
+  j["objective_kind"] = p.objective == design::Objective::size ? "size_cm3"
+                        : co == design::CycleObjective::loss   ? "cycle_loss_kJ"
+                        : co == design::CycleObjective::fuel   ? "fuel_g"
+                                                               : "engine_energy_kJ";
+  j["baseline_objective"] = base.solved ? nlohmann::json(base.objective) : nlohmann::json(nullptr);
+  j["baseline_feasible"] = base_ok;
+  j["loss_kW"] = number_or_null(r.eval.loss_kW);
+  j["size_cm3"] = number_or_null(r.eval.size_cm3);
+  j["design"] = design_json(p, r.x);
+  j["derived"] = derived_json(p, r.x);
+  j["baseline_design"] = design_json(p, x_base);
+  j["cycle"] = {{"t_end_s", p.cycle->cycle.t_end}, {"step_s", p.cycle->options.integrator.step},
+                {"optimum", r.eval.solved ? figures(r.eval) : nlohmann::json(nullptr)},
+                {"baseline", base.solved ? figures(base) : nlohmann::json(nullptr)}};
+  nlohmann::json cs = nlohmann::json::array();
+  for (const auto& c : r.constraints)
+    cs.push_back({{"name", c.name}, {"value", c.value}, {"bound", c.bound}, {"unit", c.unit}, {"sense", c.upper ? "<=" : ">="},
+                  {"active", c.active}, {"satisfied", c.g <= design::kFeasibilityTolerance}});
+  j["constraints"] = cs;
+  j["diagnosis"] = r.diagnosis;
+  j["evaluations"] = r.evaluations;
+  j["gradient_evaluations"] = r.gradient_evaluations;
+  j["iterations"] = r.iterations;
+  j["starts"] = spec.starts;
+  j["seed"] = spec.seed;
+  j["best_start"] = r.best_start;
+  j["wall_s"] = r.wall_s;
+  j["inputs"] = file.echo;
+  const std::string json_path = io::output_prefix(a.out_dir, a.problem) + "_optimum.json";
+  {
+    std::ofstream out(json_path);
+    out << j.dump(1) << "\n";
+    if (!out.good()) {
+      std::cerr << "hmt optimise: " << json_path << ": cannot write the file\n";
+      return kExitFailure;
+    }
+  }
+  if (failed) std::cerr << "hmt optimise: " << one_line(r.error) << "\n";
+  const int code = r.status == design::RunStatus::interrupted ? kExitInterrupted
+                   : r.is_success()                           ? 0
+                   : r.status == design::RunStatus::infeasible ? kExitInfeasible
+                                                               : kExitFailure;
+  if (a.format == "json") {
+    std::cout << j.dump(1) << "\n";
+    return code;
+  }
+  if (a.quiet && code == 0) return 0;
+  std::cout << fmt::format("hmt optimise — {}\n{}\n\n", p.name.empty() ? a.problem : p.name, p.description);
+  std::cout << fmt::format("  status     {}   ({}; {})\n", design::to_string(r.status), r.solver, r.solver_status);
+  if (failed) {
+    std::cout << "  error      " << one_line(r.error) << "\n";
+    return code;
+  }
+  std::cout << fmt::format("  runs       {} start{}, best from start {}; {} cycle runs + {} with gradients, {:.3f} s\n",
+                           spec.starts, spec.starts > 1 ? "s" : "", r.best_start, r.evaluations, r.gradient_evaluations, r.wall_s);
+  std::cout << fmt::format("  cycle      {:.1f} s at a {:.3g} s step\n\n", p.cycle->cycle.t_end, p.cycle->options.integrator.step);
+  std::cout << fmt::format("  {:<40} {:>12} {:>12}\n", "", "base", "optimum");
+  for (std::size_t k = 0; k < names.size(); ++k) {
+    const auto cell = [&](const design::Evaluation& e) {
+      return e.solved && k < e.figures.size() ? fmt::format("{:.5g}", e.figures[k]) : std::string("—");
+    };
+    std::cout << fmt::format("  {:<40} {:>12} {:>12}\n", names[k], cell(base), cell(r.eval));
+  }
+  if (base.solved && !base_ok) std::cout << "  (the base design does not meet every constraint)\n";
+  std::cout << "\n  parameter                    base       optimum   bounds\n";
+  const auto vb = p.space.values(x_base.data()), vo = p.space.values(r.x.data());
+  for (int k = 0; k < design::kParameters; ++k) {
+    const auto& v = p.space.vars[k];
+    std::cout << fmt::format("  {:<24} {:>10.5g} {:>13.5g}   {}\n", v.name, vb[k], vo[k],
+                             v.free ? fmt::format("[{:g}, {:g}]", v.lower, v.upper) : "fixed");
+  }
+  std::cout << "\n  constraints:\n";
+  for (const auto& c : r.constraints)
+    std::cout << fmt::format("    {:<24} {:>10.4g} {} {:.4g} {}{}\n", c.name, c.value, c.upper ? "<=" : ">=", c.bound, c.unit,
+                             c.active ? "  (binding)" : "");
+  if (r.constraints.empty()) std::cout << "    none\n";
+  for (const auto& dgn : r.diagnosis) std::cout << "  not met: " << dgn << "\n";
+  std::cout << "\n  wrote " << json_path << "\n";
+  return code;
+}
+
 int run_optimise(const OptimiseArgs& a) {
   io::DesignFile file;
   try {
@@ -176,6 +295,7 @@ int run_optimise(const OptimiseArgs& a) {
   spec.max_evaluations = a.max_evaluations >= 0 ? a.max_evaluations : file.solver.max_evaluations;
   if (!a.quiet) spec.progress = [](const std::string& s) { std::cerr << "hmt optimise: " << s << "\n"; };
   spec.cancel = interrupt_flag();
+  if (p0.cycle) return run_cycle_design(a, file, spec);
   // The base design is the machine as given (a planetary by teeth replaces its ratios).
   design::DesignProblem base_problem = p0;
   if (base_problem.space.planetary) {

@@ -49,7 +49,7 @@ int run_simulate_command(const SimulateArgs& a) {
   namespace fs = std::filesystem;
   io::CycleProblem p;
   try {
-    p = io::load_cycle_problem(a.problem);
+    p = io::load_cycle_problem(a.problem, io::kDesignTables);  // a cycle design file: its base design
   } catch (const io::ProblemError& e) {
     std::cerr << "hmt simulate: " << e.what() << "\n";
     return kExitBadInput;

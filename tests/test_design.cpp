@@ -287,6 +287,7 @@ class ThrowingEvaluator final : public Evaluator {
   ThrowingEvaluator(const Evaluator& inner, int k) : inner_(inner), k_(k) {}
   int n() const override { return inner_.n(); }
   const std::vector<ConstraintInfo>& constraints() const override { return inner_.constraints(); }
+  std::vector<std::string> figure_names() const override { return inner_.figure_names(); }
   Evaluation evaluate(const double* x, bool derivatives) const override {
     ++calls;
     if (calls == k_) throw std::runtime_error("injected failure at call " + std::to_string(k_));

@@ -6,6 +6,8 @@
 #include <ceres/jet.h>
 #include <fmt/format.h>
 
+#include "hmt/parallel.hpp"
+
 namespace hmt::design {
 namespace {
 
@@ -25,6 +27,22 @@ SolverOptions design_solver_options() {
   o.schedule_rounding = 0.02;
   o.sign_smoothing = {2.0, 1e5};
   return o;
+}
+
+std::vector<Evaluation> Evaluator::evaluate_batch(const double* x, int count, int threads) const {
+  std::vector<Evaluation> out(std::size_t(std::max(count, 0)));
+  const std::size_t n = std::size_t(this->n());
+  parallel_for(out.size(), thread_safety() == ThreadSafety::constant ? threads : 1, 1, [&](std::size_t b, std::size_t e) {
+    for (std::size_t i = b; i < e; ++i) out[i] = evaluate(x + i * n, false);
+  });
+  return out;
+}
+
+std::vector<std::string> DutyEvaluator::figure_names() const {
+  const char* obj = objective_ == Objective::loss ? "objective: duty loss [kW]"
+                    : objective_ == Objective::size ? "objective: size [cm3/rev]"
+                                                    : "objective: loss + weight·size [kW]";
+  return {obj, "duty loss [kW]", "size V_1 + V_2 [cm3/rev]"};
 }
 
 double Evaluation::max_violation() const {
@@ -139,6 +157,7 @@ template <class T> Evaluation DutyEvaluator::run(const T* x) const {
   e.objective = value_of(f);
   e.loss_kW = value_of(loss_kW);
   e.size_cm3 = value_of(size);
+  e.figures = {e.objective, e.loss_kW, e.size_cm3};
   const int n = s.n_free();
   for (const T& x_ : g) e.g.push_back(value_of(x_));
   for (const T& x_ : value) e.value.push_back(value_of(x_));

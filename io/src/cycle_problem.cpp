@@ -334,12 +334,13 @@ void parse_trace_csv(const std::string& text, const std::string& path, WorkCycle
   if (!(cycle.t_end > 0)) cycle.t_end = tr.speed.x.back();
 }
 
-CycleProblem parse_cycle_problem(const std::string& text, const std::string& path) {
+CycleProblem parse_cycle_problem(const std::string& text, const std::string& path, const std::vector<std::string>& other_tables) {
   const toml::table doc = parse_toml(text, path);
   CycleProblem p;
   p.path = path;
   p.echo = to_json(doc);
   TableReader top(doc, path, "");
+  for (const std::string& k : other_tables) top.skip(k);
   p.name = top.optional_string("name").value_or("");
   p.description = top.optional_string("description").value_or("");
   p.source = top.optional_string("source").value_or("");
@@ -387,8 +388,8 @@ CycleProblem parse_cycle_problem(const std::string& text, const std::string& pat
   return p;
 }
 
-CycleProblem load_cycle_problem(const std::string& path) {
-  return parse_cycle_problem(read_text_file(path, "problem file"), path);
+CycleProblem load_cycle_problem(const std::string& path, const std::vector<std::string>& other_tables) {
+  return parse_cycle_problem(read_text_file(path, "problem file"), path, other_tables);
 }
 
 }  // namespace hmt::io

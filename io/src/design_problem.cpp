@@ -188,6 +188,14 @@ DesignFile parse_design_problem(const std::string& text, const std::string& path
   design::DesignProblem& p = f.problem;
   p.path = path;
   const std::filesystem::path dir = std::filesystem::path(path).parent_path();
+  // A [cycle]: the designs are judged on a work cycle; the file is a cycle problem
+  // (docs/simulate.md) plus [design], [objective], [requirements] and [solver].
+  const bool cycle = top.has("cycle");
+  if (cycle) {
+    if (top.has("base")) top.fail("base", "a cycle design gives its machine in the file (base = \"...\" is for duty designs)");
+    f.cycle = parse_cycle_problem(text, path, {"design", "objective", "requirements", "solver"});
+    for (const char* k : {"engine", "inertia", "vehicle", "hydraulics", "simulation", "cycle", "source"}) top.skip(k);
+  }
   if (top.has("base")) {
     const std::string base = top.string("base");
     for (const char* k : {"circuit", "gears", "pump", "motor", "fluid", "engine", "limits"})
@@ -197,6 +205,9 @@ DesignFile parse_design_problem(const std::string& text, const std::string& path
     } catch (const ProblemError& e) {
       top.fail("base", e.what());
     }
+  } else if (cycle) {
+    f.machine = f.cycle->machine;
+    read_machine(top, f.machine, true);  // marks the machine's keys read (the cycle reader checked them)
   } else {
     f.machine.path = path;
     read_machine(top, f.machine);
@@ -225,7 +236,17 @@ DesignFile parse_design_problem(const std::string& text, const std::string& path
                                       p.space.vars[1].name, oc ? "k_mp·i_FR" : "k_m/k_hm"));
 
   double omega_e = f.machine.engine.speed;
-  {
+  if (cycle) {
+    if (top.has("duty")) top.fail("duty", "a cycle design is judged on its [cycle], not on duty points: drop [duty]");
+    if (top.has("pareto")) top.fail("pareto", "the Pareto sweep is for duty designs");
+    if (p.space.vars[5].free) d.fail("final_drive", "a cycle design keeps the machine's final drive: fix it");
+    design::CycleDesign c;
+    c.machine = f.cycle->spec;
+    c.cycle = f.cycle->cycle;
+    c.options = f.cycle->options;
+    c.options.output_interval = 0.0;
+    p.cycle = c;
+  } else {
     TableReader t = top.table("duty");
     const double w = t.optional_positive("engine_rpm").value_or(omega_e / units::rpm) * units::rpm;
     omega_e = w;
@@ -250,6 +271,12 @@ DesignFile parse_design_problem(const std::string& text, const std::string& path
   r.lockup_engine_speed = omega_e;
   if (top.has("requirements")) {
     TableReader q = top.table("requirements");
+    if (cycle)
+      for (const char* k : {"top_speed_kmh", "top_speed_force_kN", "max_force_kN", "max_force_speed_kmh", "lockup_kmh_min",
+                            "lockup_kmh_max", "engine_power_kW"})
+        if (q.has(k))
+          q.fail(k, "a duty requirement: a cycle design has speed_error_rms_kmh, speed_error_max_kmh, dp_max_bar, "
+                    "unit_speed_law, no_relief, max_size_cm3");
     if (auto v = q.optional_positive("dp_max_bar")) r.dp_max = *v * units::bar;
     if (auto v = q.optional_positive("engine_power_kW")) r.engine_power = *v * units::kW;
     const std::string law = q.choice("unit_speed_law", {"catalogue", "similarity", "none"}, "catalogue");
@@ -273,15 +300,31 @@ DesignFile parse_design_problem(const std::string& text, const std::string& path
     if (r.lockup_low && r.lockup_high && !(*r.lockup_high > *r.lockup_low))
       q.fail("lockup_kmh_max", "must be above lockup_kmh_min");
     if (auto v = q.optional_positive("max_size_cm3")) r.max_size_cm3 = *v;
+    if (cycle) {
+      if (auto v = q.optional_positive("speed_error_rms_kmh")) p.cycle->speed_error_rms = *v * units::kmh;
+      if (auto v = q.optional_positive("speed_error_max_kmh")) p.cycle->speed_error_max = *v * units::kmh;
+      p.cycle->no_relief = q.boolean("no_relief", false);
+      if ((p.cycle->speed_error_rms || p.cycle->speed_error_max) && !p.cycle->cycle.trace)
+        q.fail(p.cycle->speed_error_rms ? "speed_error_rms_kmh" : "speed_error_max_kmh", "needs a trace in [cycle]");
+    }
     q.done();
   } else {
     r.speed_law = design::SpeedLaw::catalogue;
   }
   if (top.has("objective")) {
     TableReader o = top.table("objective");
+    if (cycle) {
+      const std::string m = o.choice("minimise", {"cycle_loss", "engine_energy", "fuel", "size"}, "cycle_loss");
+      p.objective = m == "size" ? design::Objective::size : design::Objective::loss;
+      p.cycle->objective = m == "engine_energy" ? design::CycleObjective::engine_energy
+                           : m == "fuel"        ? design::CycleObjective::fuel
+                                                : design::CycleObjective::loss;
+      if (m == "fuel" && !p.cycle->machine.engine.bsfc) o.fail("minimise", "fuel needs the engine's BSFC map in [engine]");
+    } else {
     const std::string m = o.choice("minimise", {"loss", "size", "weighted"}, "loss");
     p.objective = m == "loss" ? design::Objective::loss : m == "size" ? design::Objective::size : design::Objective::weighted;
     if (p.objective == design::Objective::weighted) p.size_weight = o.positive("size_weight_kW_per_cm3");
+    }
     o.done();
   }
   if (top.has("pareto")) {

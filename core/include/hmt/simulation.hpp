@@ -55,6 +55,9 @@ template <class V> struct CycleTotals {
   double dp_max = 0, omega_1_max = 0, omega_2_max = 0, relief_flow_max = 0;  // at step ends
   double speed_error_max = 0;  // [m/s]
   double omega_e_min = 0;
+  // The same peaks as V, taken at the step end where each double peak is (single runs:
+  // a Jet's derivative of a peak is that of its value there).
+  V peak_dp{}, peak_speed_error{}, peak_omega_1{}, peak_omega_2{};
 };
 
 template <class V> struct SimulationResult {
@@ -271,6 +274,10 @@ std::array<SimulationResult<lane_scalar_t<V>>, detail::lanes_of<V>> simulate_lan
   const V kinetic_start = pt.kinetic_energy(y.data()), hydraulic_start = pt.hydraulic_energy(y.data());
   std::array<bool, L> alive{};
   alive.fill(true);
+  for (auto& r : res) {
+    CycleTotals<R>& T = r.totals;
+    T.peak_dp = T.peak_speed_error = T.peak_omega_1 = T.peak_omega_2 = num::constant<R>(0.0);
+  }
   std::array<double, L> t_stop{};
   for (int k = 0; k < L; ++k) res[k].totals.omega_e_min = num::to_double(y[state::omega_e], k);
   if (every > 0) res[0].columns = series_columns();
@@ -298,6 +305,19 @@ std::array<SimulationResult<lane_scalar_t<V>>, detail::lanes_of<V>> simulate_lan
     const UnitSpeeds<V> w = unit_speeds(pt.circuit, y[state::omega_e], y[state::omega_o]);
     const V relief = pt.loop.relief_flow(y[state::dp]);
     const double v_ref = cycle.trace ? cycle.trace->speed(t) : 0.0;
+    if constexpr (L == 1) {
+      CycleTotals<R>& T = res[0].totals;
+      const auto peak = [](V& p, const V& x, double now) {
+        if (now > std::abs(num::to_double(p))) p = num::to_double(x) < 0 ? V(-x) : x;
+      };
+      peak(T.peak_dp, y[state::dp], std::abs(num::to_double(y[state::dp])));
+      peak(T.peak_omega_1, w.omega_1, std::abs(num::to_double(w.omega_1)));
+      peak(T.peak_omega_2, w.omega_2, std::abs(num::to_double(w.omega_2)));
+      if (cycle.trace) {
+        const V e = V(y[state::v] - v_ref);
+        peak(T.peak_speed_error, e, std::abs(num::to_double(e)));
+      }
+    }
     for (int k = 0; k < L; ++k) {
       if (!alive[k]) continue;
       CycleTotals<R>& T = res[k].totals;

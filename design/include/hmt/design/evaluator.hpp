@@ -22,10 +22,25 @@
 
 #include "hmt/design/design_space.hpp"
 #include "hmt/design/duty.hpp"
+#include "hmt/simulation.hpp"
 
 namespace hmt::design {
 
 enum class Objective { loss, size, weighted };
+
+// A design problem judged on a work cycle (simulation.hpp) instead of duty points: the
+// machine around the transmission, the cycle and the run; each design replaces the
+// machine's transmission (its ratios, displacements and loss models as the design space
+// makes them). The final drive stays the machine's.
+enum class CycleObjective { loss, engine_energy, fuel };
+struct CycleDesign {
+  PowertrainSpec<double> machine;
+  WorkCycle cycle;
+  SimulationOptions options;  // the step; no time series
+  CycleObjective objective = CycleObjective::loss;  // transmission losses, engine energy, fuel
+  std::optional<double> speed_error_rms, speed_error_max;  // trace following [m/s]
+  bool no_relief = false;  // relief-valve energy ≤ 1e-4 of the engine's
+};
 
 // The steady-state solver settings of design evaluations (smoothing above).
 SolverOptions design_solver_options();
@@ -40,6 +55,7 @@ struct DesignProblem {
   Objective objective = Objective::loss;
   double size_weight = 0;  // [kW per cm³/rev] for Objective::weighted
   int pareto_points = 0;
+  std::optional<CycleDesign> cycle;  // set: the cycle evaluator judges the designs (cycle_evaluator.hpp)
 };
 
 struct ConstraintInfo {
@@ -52,7 +68,8 @@ struct ConstraintInfo {
 struct Evaluation {
   bool solved = false;      // every point has a solution (else objective and g are not numbers)
   double objective = 0;     // [kW] (loss), [cm³/rev] (size)
-  double loss_kW = 0, size_cm3 = 0;
+  double loss_kW = 0, size_cm3 = 0;  // mean loss power (steady: duty-weighted; cycle: over the cycle), V_1 + V_2
+  std::vector<double> figures;       // named by Evaluator::figure_names(); figures[0] = objective
   std::vector<double> g;      // normalised, ≤ 0 feasible
   std::vector<double> value;  // in engineering units
   std::vector<double> bound;  // in engineering units (some depend on the design)
@@ -61,13 +78,28 @@ struct Evaluation {
   double max_violation() const;
 };
 
+// How far concurrent calls on one evaluator are safe (pagmo2's thread_safety): none — one
+// call at a time; constant — any number of concurrent evaluate() and evaluate_batch() calls.
+enum class ThreadSafety { none, constant };
+
+// The problem concept every evaluator implements and the solvers (optimise.hpp) use: the
+// free variables of a DesignSpace (named there, in problem units), a minimised objective
+// with further named figures, and named constraints g ≤ 0.
 class Evaluator {
  public:
   virtual ~Evaluator() = default;
   virtual int n() const = 0;  // free variables
   virtual const std::vector<ConstraintInfo>& constraints() const = 0;
+  // Names (with units) of Evaluation::figures: the objective first, then what a report shows.
+  virtual std::vector<std::string> figure_names() const = 0;
+  virtual ThreadSafety thread_safety() const { return ThreadSafety::none; }
   // x in problem units; with derivatives, fills d_objective and d_g.
   virtual Evaluation evaluate(const double* x, bool derivatives) const = 0;
+  // `count` designs, row-major (n() values each), without derivatives. The default calls
+  // evaluate() for each, over `threads` threads where thread_safety() is constant (else on
+  // one); evaluators with a faster batch (lanes) override it. Results are in order and do
+  // not depend on the thread count.
+  virtual std::vector<Evaluation> evaluate_batch(const double* x, int count, int threads = 1) const;
 };
 
 // The steady-state duty evaluator. `extra_max_size` adds V_1 + V_2 ≤ it (the
@@ -79,6 +111,8 @@ class DutyEvaluator final : public Evaluator {
                 bool smooth = true);
   int n() const override { return p_.space.n_free(); }
   const std::vector<ConstraintInfo>& constraints() const override { return info_; }
+  std::vector<std::string> figure_names() const override;
+  ThreadSafety thread_safety() const override { return ThreadSafety::constant; }  // no state but the problem's
   Evaluation evaluate(const double* x, bool derivatives) const override;
   // The solved duty and requirement points of a design (for reports and plots).
   std::vector<OperatingPoint<double>> points(const double* x) const;

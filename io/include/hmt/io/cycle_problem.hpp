@@ -5,6 +5,7 @@
 // [simulation] and [cycle]. Errors are ProblemError, one line: FILE:LINE: KEY = VALUE: why.
 // The format is documented in docs/simulate.md.
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -23,8 +24,12 @@ struct CycleProblem {
   nlohmann::json echo;          // the file's own tables, as read
 };
 
-CycleProblem load_cycle_problem(const std::string& path);
-CycleProblem parse_cycle_problem(const std::string& text, const std::string& path);
+CycleProblem load_cycle_problem(const std::string& path, const std::vector<std::string>& other_tables = {});
+// The tables a cycle design problem adds (hmt simulate runs such a file's base design).
+inline const std::vector<std::string> kDesignTables = {"design", "objective", "requirements", "solver"};
+// `other_tables`: top-level keys another reader takes (a design problem's [design], …).
+CycleProblem parse_cycle_problem(const std::string& text, const std::string& path,
+                                 const std::vector<std::string>& other_tables = {});
 
 // The trace CSV (`t_s, v_kmh`, optional `grade_pct`, `F_kN`; '#' lines are comments) into
 // the cycle's trace and its grade and load schedules. ProblemError names file, line, column.

@@ -2,12 +2,14 @@
 // Design problem files (TOML) for `hmt optimise`. Format in README.md ("Design
 // problems"); validated like steady problems: one-line ProblemError naming file,
 // line, key and value.
+#include <optional>
 #include <string>
 #include <vector>
 
 #include <nlohmann/json.hpp>
 
 #include "hmt/design/evaluator.hpp"
+#include "hmt/io/cycle_problem.hpp"
 #include "hmt/io/problem.hpp"
 
 namespace hmt::io {
@@ -24,6 +26,7 @@ struct DesignFile {
   SteadyProblem machine;     // the base machine (its sweep, if any, is not used)
   SolverSettings solver;
   nlohmann::json echo;       // the design file's own tables
+  std::optional<CycleProblem> cycle;  // a cycle design: the file read as a cycle problem
 };
 
 DesignFile load_design_problem(const std::string& path);

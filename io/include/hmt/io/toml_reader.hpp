@@ -38,6 +38,8 @@ class TableReader {
 
   // Throws for every key present but never read.
   void done() const;
+  // Marks a key as read by another reader of the same document (done() passes it).
+  void skip(const std::string& key) { used_.insert(key); }
 
   [[noreturn]] void fail(const std::string& key, const std::string& why) const;  // names key and its value
   [[noreturn]] void fail_table(const std::string& why) const;                    // names the table
