@@ -42,6 +42,8 @@ int main(int argc, char** argv) {
   app.get_subcommand("optimise")->callback([&] { run = optimise; });
   const auto simulate = hmt::cli::add_simulate(app);
   app.get_subcommand("simulate")->callback([&] { run = simulate; });
+  const auto study = hmt::cli::add_study(app);
+  app.get_subcommand("study")->callback([&] { run = study; });
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -1,6 +1,7 @@
 # hmt_io: problem files (TOML) and outputs (CSV, JSON, reports, gnuplot).
 add_library(hmt_io
   src/toml_reader.cpp
+  src/study.cpp
   src/problem.cpp
   src/steady_run.cpp
   src/design_problem.cpp

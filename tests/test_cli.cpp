@@ -843,3 +843,65 @@ TEST_CASE("hmt simulate: a malformed or unreachable trace names the trace file, 
     for (const auto& m : c.message) CHECK(r.out.find(m) != std::string::npos);
   }
 }
+
+TEST_CASE("hmt study power-range: rows with the contract fields, the thesis's columns, physics of the rise", "[cli][study]") {
+  const fs::path out = temp_dir() / "study_pr";
+  const Run r = hmt(std::string("study power-range ") + HMT_SOURCE_DIR + "/problems/thesis_power_range.toml --format json --out-dir " +
+                    out.string());
+  INFO(r.out.substr(0, 2000));
+  REQUIRE(r.code == 0);
+  const nlohmann::json j = nlohmann::json::parse(read(out / "thesis_power_range.json"));
+  const nlohmann::json& rows = j["rows"];
+  REQUIRE(rows.size() == 19);  // 30 … 120 kW in steps of 5
+  double last = 0;
+  for (const auto& row : rows) {
+    for (const char* f : {"power_kW", "torque_Nm", "efficiency", "thesis_efficiency", "transmission_efficiency"}) {
+      INFO(f);
+      REQUIRE(row.contains(f));
+    }
+    const double P = row["power_kW"], T = row["torque_Nm"], eta = row["efficiency"], eta_t = row["transmission_efficiency"];
+    CHECK(std::abs(T - P * 1e3 / (1600 * 2 * M_PI / 60)) < 1e-9 * T);  // T = P/ω at 1600 rpm
+    CHECK(eta > 0);
+    CHECK(eta < 1);  // a fraction
+    // The accessories (eq 93) are counted against the engine: η = η_trans·(1 − P_acc/P).
+    CHECK(std::abs(eta - eta_t * (1 - row["accessory_kW"].get<double>() / P)) < 1e-12);
+    // Constant-efficiency units: every loss scales with the power, η_trans is one number.
+    CHECK(std::abs(eta_t - rows[0]["transmission_efficiency"].get<double>()) < 1e-9);
+    CHECK(eta > last);  // rises with power, as the thesis's table: the accessories' share falls
+    last = eta;
+  }
+  CHECK(rows[0]["thesis_efficiency"].get<double>() == Approx(0.8322));
+  // Bad input: a power that is not positive names the key.
+  const std::string text = read(fs::path(HMT_SOURCE_DIR) / "problems" / "thesis_power_range.toml");
+  std::string bad = text;
+  bad.replace(bad.find("power_kW_from = 30.0"), 20, "power_kW_from = -3.0");
+  const fs::path f = write("study_bad.toml", bad);
+  const Run e = hmt("study power-range " + f.string() + " --out-dir " + out.string());
+  CHECK(e.code == 2);
+  CHECK(e.out.find("study.power_kW_from") != std::string::npos);
+  CHECK(std::count(e.out.begin(), e.out.end(), '\n') == 1);
+}
+
+TEST_CASE("hmt study working-cycle: the phases of the thesis cycle with their efficiency", "[cli][study]") {
+  const fs::path out = temp_dir() / "study_wc";
+  const Run r = hmt(std::string("study working-cycle ") + HMT_SOURCE_DIR + "/problems/thesis_working_cycle.toml --format json --out-dir " +
+                    out.string());
+  INFO(r.out.substr(0, 2000));
+  REQUIRE(r.code == 0);
+  const nlohmann::json j = nlohmann::json::parse(read(out / "thesis_working_cycle.json"));
+  const nlohmann::json& ph = j["phases"];
+  REQUIRE(ph.size() == 5);  // the segments of ε_1 = 0.75, 0.75 → 1, 1, 1 → 0.7, 0.7
+  CHECK(ph[1]["phase"] == "accelerate");
+  CHECK(ph[2]["phase"] == "uniform");
+  CHECK(ph[3]["phase"] == "decelerate");
+  for (const auto& p : ph) {
+    CHECK(p["efficiency"].get<double>() > 0.5);
+    CHECK(p["efficiency"].get<double>() < 1.0);
+    CHECK(p["efficiency_min"].get<double>() <= p["efficiency"].get<double>() + 1e-9);
+    CHECK(p["thesis_efficiency_min"].get<double>() == 0.9);
+  }
+  // More of the power on the mechanical path at ε_1 = 1 than at 0.75: higher efficiency (§6.8's reasoning).
+  CHECK(ph[2]["efficiency"].get<double>() > ph[0]["efficiency"].get<double>());
+  CHECK(ph[2]["hydrostatic_share"].get<double>() < ph[0]["hydrostatic_share"].get<double>());
+  CHECK(std::abs(j["totals"]["energy_balance_error"].get<double>()) < 1e-4);
+}

@@ -3,12 +3,14 @@
 #include <algorithm>
 #include <cmath>
 
+#include "hmt/design/cycle_evaluator.hpp"
 #include "hmt/design/evaluator.hpp"
 #include "hmt/fitting/efficiency_map.hpp"
 #include "hmt/fitting/size_laws.hpp"
 #include "hmt/io/cycle_problem.hpp"
 #include "hmt/io/design_problem.hpp"
 #include "hmt/io/steady_run.hpp"
+#include "hmt/io/study.hpp"
 #include "hmt/units.hpp"
 
 namespace hmt::fuzz {
@@ -44,10 +46,26 @@ void design_problem(const std::uint8_t* data, std::size_t size) {
   } catch (const io::ProblemError&) {
     return;
   }
-  const design::DesignProblem& p = f.problem;
+  design::DesignProblem& p = f.problem;
+  const std::vector<double> x = p.space.base_point();
+  if (p.cycle) {
+    // A cycle design: its base design over the first 0.2 s, with and without gradients.
+    p.cycle->cycle.t_end = std::min(p.cycle->cycle.t_end, 0.2);
+    IntegratorOptions& o = p.cycle->options.integrator;
+    o.step = std::max(o.step, 1e-3);
+    o.max_halvings = std::min(o.max_halvings, 4);
+    try {
+      const design::CycleEvaluator ev(p, p.objective);
+      for (bool d : {false, true}) {
+        const design::Evaluation e = ev.evaluate(x.data(), d);
+        if (e.solved && !std::isfinite(e.objective)) __builtin_trap();
+      }
+    } catch (const std::invalid_argument&) {
+    }
+    return;
+  }
   if (p.duty.size() + p.req.points.size() > 64) return;
   const design::DutyEvaluator ev(p, p.objective);
-  const std::vector<double> x = p.space.base_point();
   const design::Evaluation e = ev.evaluate(x.data(), false);
   if (e.solved && !std::isfinite(e.objective)) __builtin_trap();
 }
@@ -103,6 +121,18 @@ void cycle_problem(const std::uint8_t* data, std::size_t size) {
     return;  // a steady start the commands cannot hold: the command line's exit 2
   }
   if (r.ok() && !(std::isfinite(r.totals.residual) && std::isfinite(r.totals.E[energy::engine]))) __builtin_trap();
+}
+
+void power_range(const std::uint8_t* data, std::size_t size) {
+  io::PowerRangeStudy s;
+  try {
+    s = io::parse_power_range(text_of(data, size), "fuzz_power_range.toml");
+  } catch (const io::ProblemError&) {
+    return;
+  }
+  if (s.powers.size() > 64) s.powers.resize(64);
+  for (const io::PowerRangeRow& r : io::run_power_range(s))
+    if (r.status == "ok" && !std::isfinite(r.efficiency)) __builtin_trap();
 }
 
 void trace_csv(const std::uint8_t* data, std::size_t size) {

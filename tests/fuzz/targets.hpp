@@ -27,6 +27,8 @@ void catalogue(const std::uint8_t* data, std::size_t size);
 // least 1 ms, at most 4 halvings). Speed traces (CSV).
 void cycle_problem(const std::uint8_t* data, std::size_t size);
 void trace_csv(const std::uint8_t* data, std::size_t size);
+// Power-range study files (`hmt study power-range`); one that reads runs (at most 64 powers).
+void power_range(const std::uint8_t* data, std::size_t size);
 
 struct NamedTarget {
   const char* name;
@@ -39,7 +41,8 @@ inline const std::vector<NamedTarget>& targets() {
                                              {"duty_csv", duty_csv},
                                              {"catalogue", catalogue},
                                              {"cycle_problem", cycle_problem},
-                                             {"trace_csv", trace_csv}};
+                                             {"trace_csv", trace_csv},
+                                             {"power_range", power_range}};
   return t;
 }
 
