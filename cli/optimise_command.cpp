@@ -156,6 +156,63 @@ std::string plot_design(const OptimiseArgs& a, const design::DutyEvaluator& ev_b
   return png;
 }
 
+// The fields of every optimum record, duty or cycle design.
+nlohmann::json optimum_json(const OptimiseArgs& a, const design::DesignProblem& p, const design::RunResult& r,
+                            const design::SolverSpec& spec) {
+  nlohmann::json j;
+  j["problem"] = a.problem;
+  j["name"] = p.name;
+  j["status"] = design::to_string(r.status);
+  j["solver"] = r.solver;
+  j["solver_status"] = r.solver_status;
+  if (r.status == design::RunStatus::evaluation_error) j["error"] = r.error;
+  j["objective"] = r.eval.solved ? nlohmann::json(r.eval.objective) : nlohmann::json(nullptr);
+  j["loss_kW"] = number_or_null(r.eval.loss_kW);
+  j["size_cm3"] = number_or_null(r.eval.size_cm3);
+  j["design"] = design_json(p, r.x);
+  j["derived"] = derived_json(p, r.x);
+  nlohmann::json cs = nlohmann::json::array();
+  for (const auto& c : r.constraints)
+    cs.push_back({{"name", c.name}, {"value", c.value}, {"bound", c.bound}, {"unit", c.unit}, {"sense", c.upper ? "<=" : ">="},
+                  {"active", c.active}, {"satisfied", c.g <= design::kFeasibilityTolerance}});
+  j["constraints"] = cs;
+  j["diagnosis"] = r.diagnosis;
+  j["evaluations"] = r.evaluations;
+  j["gradient_evaluations"] = r.gradient_evaluations;
+  j["iterations"] = r.iterations;
+  j["starts"] = spec.starts;
+  j["seed"] = spec.seed;
+  j["best_start"] = r.best_start;
+  j["wall_s"] = r.wall_s;
+  return j;
+}
+
+// Writes DIR/STEM_optimum.json; the path, or nullopt (said on stderr) when it cannot.
+std::optional<std::string> write_optimum(const OptimiseArgs& a, const nlohmann::json& j) {
+  const std::string path = io::output_prefix(a.out_dir, a.problem) + "_optimum.json";
+  std::ofstream out(path);
+  out << j.dump(1) << "\n";
+  if (!out.good()) {
+    std::cerr << "hmt optimise: " << path << ": cannot write the file\n";
+    return std::nullopt;
+  }
+  return path;
+}
+
+int exit_code(const design::RunResult& r, bool interrupted, bool failed_after) {
+  return interrupted || r.status == design::RunStatus::interrupted ? kExitInterrupted
+         : r.is_success() && !failed_after                         ? 0
+         : r.status == design::RunStatus::infeasible               ? kExitInfeasible
+                                                                   : kExitFailure;
+}
+
+// The report's head: name, description, status (and the error of a failed run).
+void print_head(const OptimiseArgs& a, const design::DesignProblem& p, const design::RunResult& r) {
+  std::cout << fmt::format("hmt optimise — {}\n{}\n\n", p.name.empty() ? a.problem : p.name, p.description);
+  std::cout << fmt::format("  status     {}   ({}; {})\n", design::to_string(r.status), r.solver, r.solver_status);
+  if (r.status == design::RunStatus::evaluation_error) std::cout << "  error      " << one_line(r.error) << "\n";
+}
+
 // A design judged on a work cycle: the cycle evaluator, the same solvers, a report of the
 // cycle figures of the base design and the optimum.
 int run_cycle_design(const OptimiseArgs& a, const io::DesignFile& file, const design::SolverSpec& spec) {
@@ -184,14 +241,7 @@ int run_cycle_design(const OptimiseArgs& a, const io::DesignFile& file, const de
     for (std::size_t k = 0; k < names.size() && k < e.figures.size(); ++k) j[names[k]] = e.figures[k];
     return j;
   };
-  nlohmann::json j;
-  j["problem"] = a.problem;
-  j["name"] = p.name;
-  j["status"] = design::to_string(r.status);
-  j["solver"] = r.solver;
-  j["solver_status"] = r.solver_status;
-  if (failed) j["error"] = r.error;
-  j["objective"] = r.eval.solved ? nlohmann::json(r.eval.objective) : nlohmann::json(nullptr);
+  nlohmann::json j = optimum_json(a, p, r, spec);
   const design::CycleObjective co = p.cycle->objective;
   j["objective_kind"] = p.objective == design::Objective::size ? "size_cm3"
                         : co == design::CycleObjective::loss   ? "cycle_loss_kJ"
@@ -199,53 +249,22 @@ int run_cycle_design(const OptimiseArgs& a, const io::DesignFile& file, const de
                                                                : "engine_energy_kJ";
   j["baseline_objective"] = base.solved ? nlohmann::json(base.objective) : nlohmann::json(nullptr);
   j["baseline_feasible"] = base_ok;
-  j["loss_kW"] = number_or_null(r.eval.loss_kW);
-  j["size_cm3"] = number_or_null(r.eval.size_cm3);
-  j["design"] = design_json(p, r.x);
-  j["derived"] = derived_json(p, r.x);
   j["baseline_design"] = design_json(p, x_base);
   j["cycle"] = {{"t_end_s", p.cycle->cycle.t_end}, {"step_s", p.cycle->options.integrator.step},
                 {"optimum", r.eval.solved ? figures(r.eval) : nlohmann::json(nullptr)},
                 {"baseline", base.solved ? figures(base) : nlohmann::json(nullptr)}};
-  nlohmann::json cs = nlohmann::json::array();
-  for (const auto& c : r.constraints)
-    cs.push_back({{"name", c.name}, {"value", c.value}, {"bound", c.bound}, {"unit", c.unit}, {"sense", c.upper ? "<=" : ">="},
-                  {"active", c.active}, {"satisfied", c.g <= design::kFeasibilityTolerance}});
-  j["constraints"] = cs;
-  j["diagnosis"] = r.diagnosis;
-  j["evaluations"] = r.evaluations;
-  j["gradient_evaluations"] = r.gradient_evaluations;
-  j["iterations"] = r.iterations;
-  j["starts"] = spec.starts;
-  j["seed"] = spec.seed;
-  j["best_start"] = r.best_start;
-  j["wall_s"] = r.wall_s;
   j["inputs"] = file.echo;
-  const std::string json_path = io::output_prefix(a.out_dir, a.problem) + "_optimum.json";
-  {
-    std::ofstream out(json_path);
-    out << j.dump(1) << "\n";
-    if (!out.good()) {
-      std::cerr << "hmt optimise: " << json_path << ": cannot write the file\n";
-      return kExitFailure;
-    }
-  }
+  const std::optional<std::string> json_path = write_optimum(a, j);
+  if (!json_path) return kExitFailure;
   if (failed) std::cerr << "hmt optimise: " << one_line(r.error) << "\n";
-  const int code = r.status == design::RunStatus::interrupted ? kExitInterrupted
-                   : r.is_success()                           ? 0
-                   : r.status == design::RunStatus::infeasible ? kExitInfeasible
-                                                               : kExitFailure;
+  const int code = exit_code(r, false, false);
   if (a.format == "json") {
     std::cout << j.dump(1) << "\n";
     return code;
   }
   if (a.quiet && code == 0) return 0;
-  std::cout << fmt::format("hmt optimise — {}\n{}\n\n", p.name.empty() ? a.problem : p.name, p.description);
-  std::cout << fmt::format("  status     {}   ({}; {})\n", design::to_string(r.status), r.solver, r.solver_status);
-  if (failed) {
-    std::cout << "  error      " << one_line(r.error) << "\n";
-    return code;
-  }
+  print_head(a, p, r);
+  if (failed) return code;
   std::cout << fmt::format("  runs       {} start{}, best from start {}; {} cycle runs + {} with gradients, {:.3f} s\n",
                            spec.starts, spec.starts > 1 ? "s" : "", r.best_start, r.evaluations, r.gradient_evaluations, r.wall_s);
   std::cout << fmt::format("  cycle      {:.1f} s at a {:.3g} s step\n\n", p.cycle->cycle.t_end, p.cycle->options.integrator.step);
@@ -270,7 +289,7 @@ int run_cycle_design(const OptimiseArgs& a, const io::DesignFile& file, const de
                              c.active ? "  (binding)" : "");
   if (r.constraints.empty()) std::cout << "    none\n";
   for (const auto& dgn : r.diagnosis) std::cout << "  not met: " << dgn << "\n";
-  std::cout << "\n  wrote " << json_path << "\n";
+  std::cout << "\n  wrote " << *json_path << "\n";
   return code;
 }
 
@@ -339,25 +358,14 @@ int run_optimise(const OptimiseArgs& a) {
   if (!why.empty() && !a.quiet) std::cerr << "hmt optimise: " << why << "\n";
 
   const bool base_ok = base.solved && base.max_violation() <= design::kFeasibilityTolerance;
-  nlohmann::json j;
-  j["problem"] = a.problem;
-  j["name"] = p.name;
-  j["status"] = design::to_string(r.status);
-  j["solver"] = r.solver;
-  j["solver_status"] = r.solver_status;
-  if (failed) j["error"] = r.error;
-  j["objective"] = r.eval.solved ? nlohmann::json(r.eval.objective) : nlohmann::json(nullptr);
+  nlohmann::json j = optimum_json(a, p, r, spec);
   j["objective_kind"] = p.objective == design::Objective::loss ? "loss_kW" : p.objective == design::Objective::size ? "size_cm3" : "weighted";
   j["baseline_objective"] = base.solved ? nlohmann::json(base.objective) : nlohmann::json(nullptr);
   j["baseline_feasible"] = base_ok;
-  j["loss_kW"] = number_or_null(r.eval.loss_kW);
   // The same design on the exact (unsmoothed) model.
   const design::DutyEvaluator exact(p, p.objective, std::nullopt, false);
   const design::Evaluation ex = failed ? design::Evaluation{} : exact.evaluate(r.x.data(), false);
   j["objective_exact_model"] = ex.solved ? nlohmann::json(ex.objective) : nlohmann::json(nullptr);
-  j["size_cm3"] = number_or_null(r.eval.size_cm3);
-  j["design"] = design_json(p, r.x);
-  j["derived"] = derived_json(p, r.x);
   j["baseline_design"] = design_json(base_problem, x_base);
   if (teeth) {
     j["design"]["sun_teeth"] = teeth->sun;
@@ -377,16 +385,6 @@ int run_optimise(const OptimiseArgs& a) {
                     {"at_bound", x <= v.lower + 1e-6 * span ? "lower" : x >= v.upper - 1e-6 * span ? "upper" : ""}});
   }
   j["free_variables"] = free;
-  nlohmann::json cs = nlohmann::json::array();
-  for (const auto& c : r.constraints)
-    cs.push_back({{"name", c.name}, {"value", c.value}, {"bound", c.bound}, {"unit", c.unit}, {"sense", c.upper ? "<=" : ">="},
-                  {"active", c.active}, {"satisfied", c.g <= design::kFeasibilityTolerance}});
-  j["constraints"] = cs;
-  j["diagnosis"] = r.diagnosis;
-  j["evaluations"] = r.evaluations;
-  j["gradient_evaluations"] = r.gradient_evaluations;
-  j["iterations"] = r.iterations;
-  j["starts"] = spec.starts;
   nlohmann::json runs = nlohmann::json::array();
   for (const auto& sr : r.starts) {
     nlohmann::json backend = nlohmann::json::array();
@@ -396,9 +394,6 @@ int run_optimise(const OptimiseArgs& a) {
                     {"backend", backend}});
   }
   j["runs"] = runs;
-  j["seed"] = spec.seed;
-  j["best_start"] = r.best_start;
-  j["wall_s"] = r.wall_s;
   j["points"] = failed ? nlohmann::json::array() : points_json(ev, r.x);
   j["baseline_points"] = points_json(ev_base, x_base);
   j["plots"] = pngs;
@@ -413,34 +408,20 @@ int run_optimise(const OptimiseArgs& a) {
     if (!pareto.error.empty()) j["pareto_error"] = pareto.error;
   }
   j["inputs"] = file.echo;
-  const std::string json_path = io::output_prefix(a.out_dir, a.problem) + "_optimum.json";
-  {
-    std::ofstream out(json_path);
-    out << j.dump(1) << "\n";
-    if (!out.good()) {
-      std::cerr << "hmt optimise: " << json_path << ": cannot write the file\n";
-      return kExitFailure;
-    }
-  }
+  const std::optional<std::string> json_path = write_optimum(a, j);
+  if (!json_path) return kExitFailure;
   if (failed) std::cerr << "hmt optimise: " << one_line(r.error) << "\n";
   if (pareto.status == design::RunStatus::evaluation_error)
     std::cerr << "hmt optimise: Pareto front: " << one_line(pareto.error) << "\n";
-  const bool interrupted = r.status == design::RunStatus::interrupted || pareto.status == design::RunStatus::interrupted;
-  const int code = interrupted                                                 ? kExitInterrupted
-                   : r.is_success() && pareto.status != design::RunStatus::evaluation_error ? 0
-                   : r.status == design::RunStatus::infeasible                 ? kExitInfeasible
-                                                                               : kExitFailure;
+  const int code = exit_code(r, pareto.status == design::RunStatus::interrupted,
+                             pareto.status == design::RunStatus::evaluation_error);
   if (a.format == "json") {
     std::cout << j.dump(1) << "\n";
     return code;
   }
   if (a.quiet && code == 0) return 0;
-  std::cout << fmt::format("hmt optimise — {}\n{}\n\n", p.name.empty() ? a.problem : p.name, p.description);
-  std::cout << fmt::format("  status     {}   ({}; {})\n", design::to_string(r.status), r.solver, r.solver_status);
-  if (failed) {
-    std::cout << "  error      " << one_line(r.error) << "\n";
-    return code;
-  }
+  print_head(a, p, r);
+  if (failed) return code;
   std::cout << fmt::format("  runs       {} start{}, best from start {}; {} evaluations + {} with gradients, {:.3f} s\n\n",
                            spec.starts, spec.starts > 1 ? "s" : "", r.best_start, r.evaluations, r.gradient_evaluations, r.wall_s);
   const char* what = p.objective == design::Objective::loss ? "duty-weighted loss [kW]"
@@ -503,7 +484,7 @@ int run_optimise(const OptimiseArgs& a) {
     std::cout << "\n  Pareto front (ε-constraint on V_1 + V_2):\n     size cm³/rev   loss kW\n";
     for (const auto& q : front) std::cout << fmt::format("     {:>12.1f} {:>9.3f}\n", q.size_cm3, q.loss_kW);
   }
-  std::cout << "\n  wrote " << json_path;
+  std::cout << "\n  wrote " << *json_path;
   for (const auto& f : pngs) std::cout << ", " << f;
   std::cout << "\n";
   return code;

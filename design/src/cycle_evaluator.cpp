@@ -95,13 +95,7 @@ template <class T> Evaluation CycleEvaluator::judge(const std::array<T, kParamet
   e.figures = {e.objective, value_of(loss_kJ), value_of(engine_kJ), value_of(fuel_g), value_of(t.eta_cycle), value_of(rms) / units::kmh,
                e.size_cm3};
   for (const T& x : g) e.g.push_back(value_of(x));
-  if constexpr (std::is_same_v<T, Jet>) {
-    const int n = p_.space.n_free();
-    e.d_objective.assign(f.v.data(), f.v.data() + n);
-    e.d_g.resize(g.size() * std::size_t(n));
-    for (std::size_t j = 0; j < g.size(); ++j)
-      for (int i = 0; i < n; ++i) e.d_g[j * std::size_t(n) + std::size_t(i)] = g[j].v[i];
-  }
+  if constexpr (std::is_same_v<T, Jet>) set_derivatives(e, f, g, p_.space.n_free());
   return e;
 }
 

@@ -162,12 +162,7 @@ template <class T> Evaluation DutyEvaluator::run(const T* x) const {
   for (const T& x_ : g) e.g.push_back(value_of(x_));
   for (const T& x_ : value) e.value.push_back(value_of(x_));
   e.bound = std::move(bound);
-  if constexpr (std::is_same_v<T, Jet>) {
-    e.d_objective.assign(f.v.data(), f.v.data() + n);
-    e.d_g.resize(g.size() * std::size_t(n));
-    for (std::size_t j = 0; j < g.size(); ++j)
-      for (int i = 0; i < n; ++i) e.d_g[j * std::size_t(n) + std::size_t(i)] = g[j].v[i];
-  }
+  if constexpr (std::is_same_v<T, Jet>) set_derivatives(e, f, g, n);
   return e;
 }
 

@@ -78,6 +78,14 @@ struct Evaluation {
   double max_violation() const;
 };
 
+// d_objective and d_g of e from the Jets of the objective f and the constraints g (n free variables).
+template <class J> void set_derivatives(Evaluation& e, const J& f, const std::vector<J>& g, int n) {
+  e.d_objective.assign(f.v.data(), f.v.data() + n);
+  e.d_g.resize(g.size() * std::size_t(n));
+  for (std::size_t j = 0; j < g.size(); ++j)
+    for (int i = 0; i < n; ++i) e.d_g[j * std::size_t(n) + std::size_t(i)] = g[j].v[i];
+}
+
 // How far concurrent calls on one evaluator are safe (pagmo2's thread_safety): none — one
 // call at a time; constant — any number of concurrent evaluate() and evaluate_batch() calls.
 enum class ThreadSafety { none, constant };
