@@ -44,6 +44,8 @@ int main(int argc, char** argv) {
   app.get_subcommand("simulate")->callback([&] { run = simulate; });
   const auto study = hmt::cli::add_study(app);
   app.get_subcommand("study")->callback([&] { run = study; });
+  const auto ranges = hmt::cli::add_ranges(app);
+  app.get_subcommand("ranges")->callback([&] { run = ranges; });
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -2,6 +2,7 @@
 add_library(hmt_io
   src/toml_reader.cpp
   src/study.cpp
+  src/topology_problem.cpp
   src/problem.cpp
   src/steady_run.cpp
   src/design_problem.cpp

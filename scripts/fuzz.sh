@@ -25,7 +25,7 @@ while [ $# -gt 0 ]; do
     *) targets+=("$1"); shift ;;
   esac
 done
-[ ${#targets[@]} -eq 0 ] && targets=(steady_problem design_problem efficiency_map duty_csv catalogue cycle_problem trace_csv power_range)
+[ ${#targets[@]} -eq 0 ] && targets=(steady_problem design_problem efficiency_map duty_csv catalogue cycle_problem trace_csv power_range topology_problem)
 for t in "${targets[@]}"; do
   [ -x build-asan/tests/fuzz/fuzz_"$t" ] || { scripts/sanitize.sh --no-tests; break; }
 done
@@ -39,7 +39,7 @@ seed() {  # TARGET CORPUS
   cp -n tests/fuzz/regressions/"$t"/* tests/fuzz/seeds/"$t"/* "$c"/ 2>/dev/null || true
   rm -f "$c"/README.md
   case "$t" in
-    steady_problem|design_problem|cycle_problem|power_range) cp -n problems/*.toml "$c"/ ;;
+    steady_problem|design_problem|cycle_problem|power_range|topology_problem) cp -n problems/*.toml "$c"/ ;;
     trace_csv) cp -n problems/cycles/*.csv "$c"/ ;;
     duty_csv) cp -n problems/*.csv "$c"/ ;;
     # the public maps cut to their first 16 kB: a whole 100 kB map is slow to run and no richer

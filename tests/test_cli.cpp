@@ -905,3 +905,24 @@ TEST_CASE("hmt study working-cycle: the phases of the thesis cycle with their ef
   CHECK(ph[2]["hydrostatic_share"].get<double>() < ph[0]["hydrostatic_share"].get<double>());
   CHECK(std::abs(j["totals"]["energy_balance_error"].get<double>()) < 1e-4);
 }
+
+TEST_CASE("hmt ranges --format json: ranges and shifts with the contract fields; bad topology exits 2", "[cli][topology]") {
+  const fs::path out = temp_dir() / "ranges";
+  const Run r = hmt(std::string("ranges ") + HMT_SOURCE_DIR + "/problems/tractor_two_range_topology.toml --format json --out-dir " +
+                    out.string());
+  INFO(r.out.substr(0, 2000));
+  REQUIRE(r.code == 0);
+  const nlohmann::json j = nlohmann::json::parse(read(out / "tractor_two_range_topology.json"));
+  REQUIRE(j["ranges"].size() == 2);
+  for (const auto& g : j["ranges"])
+    for (const char* f : {"name", "engaged", "ratio_min", "ratio_max", "full_mechanical_ratios"}) CHECK(g.contains(f));
+  REQUIRE(j["shifts"].size() == 1);
+  for (const char* f : {"from", "to", "ratio", "synchronous", "eps_1", "eps_2"}) CHECK(j["shifts"][0].contains(f));
+  CHECK(read(out / "tractor_two_range_topology_control.csv").find("range,sigma,eps_1,eps_2,ratio,v_kmh") == 0);
+  std::string bad = read(fs::path(HMT_SOURCE_DIR) / "problems" / "tractor_two_range_topology.toml");
+  bad.replace(bad.find("engaged = [\"KH\"]"), 16, "engaged = []");
+  const Run e = hmt("ranges " + write("ranges_bad.toml", bad).string() + " --out-dir " + out.string());
+  CHECK(e.code == 2);
+  CHECK(e.out.find("range 'road'") != std::string::npos);
+  CHECK(std::count(e.out.begin(), e.out.end(), '\n') == 1);
+}

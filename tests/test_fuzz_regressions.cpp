@@ -43,7 +43,8 @@ TEST_CASE("Fuzz regression inputs and seeds run through every reader without a c
   for (const auto& t : hmt::fuzz::targets()) {
     int n = replay(t, root / "regressions" / t.name) + replay(t, root / "seeds" / t.name);
     const std::string name = t.name;
-    if (name == "steady_problem" || name == "design_problem" || name == "cycle_problem" || name == "power_range")
+    if (name == "steady_problem" || name == "design_problem" || name == "cycle_problem" || name == "power_range" ||
+        name == "topology_problem")
       n += replay(t, problems, ".toml");
     if (name == "trace_csv") n += replay(t, problems / "cycles", ".csv");
     if (name == "duty_csv") n += replay(t, problems, ".csv");

@@ -210,6 +210,8 @@ Sweep read_sweep(TableReader r, const SteadyProblem& p) {
 
 }  // namespace
 
+HydrostaticUnit<double> read_unit_table(TableReader r) { return read_unit(std::move(r)); }
+
 void read_machine(TableReader& top, SteadyProblem& p, bool dynamic_engine) {
   const std::string circuit = top.choice("circuit", {"input_coupled", "output_coupled"});
 

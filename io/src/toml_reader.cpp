@@ -139,6 +139,27 @@ std::optional<std::string> TableReader::optional_string(const std::string& key) 
   fail(key, "expected a string");
 }
 
+std::optional<std::string> TableReader::optional_string_if_string(const std::string& key) {
+  const toml::node* n = table_.get(key);
+  if (!n || !n->as_string()) return std::nullopt;
+  used_.insert(key);
+  return std::string(n->as_string()->get());
+}
+
+std::vector<std::string> TableReader::strings(const std::string& key) {
+  const toml::node* n = get(key);
+  if (!n) fail(key, "missing (an array of names is required)");
+  const toml::array* a = n->as_array();
+  if (!a) fail(key, "expected an array of names, e.g. [\"e\", \"out\"]");
+  std::vector<std::string> out;
+  for (std::size_t k = 0; k < a->size(); ++k) {
+    const auto* s = a->get(k)->as_string();
+    if (!s) fail(key, fmt::format("element {} is not a string", k + 1));
+    out.emplace_back(s->get());
+  }
+  return out;
+}
+
 bool TableReader::boolean(const std::string& key, bool fallback) {
   const toml::node* n = get(key);
   if (!n) return fallback;

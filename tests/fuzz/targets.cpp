@@ -11,6 +11,7 @@
 #include "hmt/io/design_problem.hpp"
 #include "hmt/io/steady_run.hpp"
 #include "hmt/io/study.hpp"
+#include "hmt/io/topology_problem.hpp"
 #include "hmt/units.hpp"
 
 namespace hmt::fuzz {
@@ -133,6 +134,17 @@ void power_range(const std::uint8_t* data, std::size_t size) {
   if (s.powers.size() > 64) s.powers.resize(64);
   for (const io::PowerRangeRow& r : io::run_power_range(s))
     if (r.status == "ok" && !std::isfinite(r.efficiency)) __builtin_trap();
+}
+
+void topology_problem(const std::uint8_t* data, std::size_t size) {
+  io::TopologyProblem p;
+  try {
+    p = io::parse_topology_problem(text_of(data, size), "fuzz_topology.toml");
+  } catch (const io::ProblemError&) {
+    return;
+  }
+  if (p.topology.members.size() > 24) return;  // the analysis is O(n⁴) per range
+  (void)analyse_ranges(p.topology);  // a validated layout analyses without throwing
 }
 
 void trace_csv(const std::uint8_t* data, std::size_t size) {

@@ -29,6 +29,8 @@ void cycle_problem(const std::uint8_t* data, std::size_t size);
 void trace_csv(const std::uint8_t* data, std::size_t size);
 // Power-range study files (`hmt study power-range`); one that reads runs (at most 64 powers).
 void power_range(const std::uint8_t* data, std::size_t size);
+// Topology problem files (`hmt ranges`); one that reads is analysed (at most 24 members).
+void topology_problem(const std::uint8_t* data, std::size_t size);
 
 struct NamedTarget {
   const char* name;
@@ -42,7 +44,8 @@ inline const std::vector<NamedTarget>& targets() {
                                              {"catalogue", catalogue},
                                              {"cycle_problem", cycle_problem},
                                              {"trace_csv", trace_csv},
-                                             {"power_range", power_range}};
+                                             {"power_range", power_range},
+                                             {"topology_problem", topology_problem}};
   return t;
 }
 

@@ -79,5 +79,7 @@ SteadyProblem parse_steady_problem(const std::string& text, const std::string& p
 // with the dynamic engine's keys).
 class TableReader;
 void read_machine(TableReader& top, SteadyProblem& p, bool dynamic_engine = false);
+// A [pump] or [motor] table: displacement, rated speed, loss model.
+HydrostaticUnit<double> read_unit_table(TableReader r);
 
 }  // namespace hmt::io

@@ -28,6 +28,9 @@ class TableReader {
   bool boolean(const std::string& key, bool fallback);
   std::string string(const std::string& key);
   std::optional<std::string> optional_string(const std::string& key);
+  // The string at key if it is one (else nullopt, and the key stays unread for another read).
+  std::optional<std::string> optional_string_if_string(const std::string& key);
+  std::vector<std::string> strings(const std::string& key);   // required array of strings
   // A string that must be one of `choices`.
   std::string choice(const std::string& key, const std::vector<std::string>& choices,
                      std::optional<std::string> fallback = std::nullopt);

@@ -1,0 +1,33 @@
+#pragma once
+// Problem files with a [topology] (shared/docs/topology-format.md) -> the layout with its
+// units and the vehicle's final drive, for `hmt ranges`. The machine's other tables are
+// those of today: [pump], [motor] (size and losses), [fluid], [engine] (speed_rpm),
+// [gears] (final_drive, wheel_radius_m only). Errors are ProblemError, one line naming the
+// file and the element.
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "hmt/io/problem.hpp"
+#include "hmt/topology.hpp"
+
+namespace hmt::io {
+
+struct TopologyProblem {
+  std::string path, name, description, source;
+  Topology topology;
+  HydrostaticUnit<double> pump, motor;
+  double omega_e = 0;                     // [rad/s]
+  double final_drive = 1, wheel_radius = 1;
+  nlohmann::json echo;
+};
+
+TopologyProblem load_topology_problem(const std::string& path);
+TopologyProblem parse_topology_problem(const std::string& text, const std::string& path);
+
+// The range analysis as JSON (`hmt ranges --format json`): ranges, shifts, control table.
+nlohmann::json ranges_json(const TopologyProblem& p, const RangeAnalysis& a);
+// The control table: per range, settings along the path against ratio and vehicle speed.
+void write_control_csv(std::ostream& out, const TopologyProblem& p, int points_per_range = 41);
+
+}  // namespace hmt::io

@@ -1,0 +1,231 @@
+#include "hmt/io/topology_problem.hpp"
+
+#include <charconv>
+#include <cmath>
+#include <ostream>
+
+#include <fmt/format.h>
+
+#include "hmt/io/gnuplot.hpp"
+#include "hmt/io/toml_reader.hpp"
+#include "hmt/units.hpp"
+
+namespace hmt::io {
+namespace {
+
+// A member by name; fails naming the key.
+int member_of(TableReader& r, const Topology& t, const std::string& key, bool ground_ok) {
+  const std::string name = r.string(key);
+  const int k = t.member(name);
+  if (k == kGround && !ground_ok) r.fail(key, "\"ground\" is not a shaft here");
+  if (k == -2) r.fail(key, "not one of topology.members");
+  return k;
+}
+
+// A ratio: a number, or an exact rational as a string ("67/44").
+double ratio_of(TableReader& r, const std::string& key) {
+  if (auto s = r.optional_string_if_string(key)) {
+    const auto slash = s->find('/');
+    double p = 0, q = 1;
+    const auto num = [&](const std::string& x, double& v) {
+      const auto res = std::from_chars(x.data(), x.data() + x.size(), v);
+      return res.ec == std::errc() && res.ptr == x.data() + x.size();
+    };
+    if (slash == std::string::npos ? !num(*s, p) : !(num(s->substr(0, slash), p) && num(s->substr(slash + 1), q)) || q == 0)
+      r.fail(key, "expected a number or a ratio \"p/q\" of two numbers");
+    return p / q;
+  }
+  return r.number(key);
+}
+
+}  // namespace
+
+TopologyProblem parse_topology_problem(const std::string& text, const std::string& path) {
+  const toml::table doc = parse_toml(text, path);
+  TopologyProblem p;
+  p.path = path;
+  p.echo = to_json(doc);
+  TableReader top(doc, path, "");
+  p.name = top.optional_string("name").value_or("");
+  p.description = top.optional_string("description").value_or("");
+  p.source = top.optional_string("source").value_or("");
+  if (top.has("circuit")) top.fail("circuit", "a [topology] gives the layout: drop circuit");
+  {
+    TableReader g = top.table("gears");
+    p.final_drive = g.positive("final_drive");
+    p.wheel_radius = g.positive("wheel_radius_m");
+    g.done();
+  }
+  p.pump = read_unit_table(top.table("pump"));
+  p.motor = read_unit_table(top.table("motor"));
+  if (top.has("fluid")) {
+    TableReader f = top.table("fluid");
+    (void)f.positive("viscosity_Pas");
+    (void)f.positive("density_kgm3");
+    (void)f.positive("bulk_modulus_Pa");
+    f.done();
+  }
+  {
+    TableReader e = top.table("engine");
+    p.omega_e = e.positive("speed_rpm") * units::rpm;
+    (void)e.optional_positive("power_kW");
+    (void)e.optional_positive("torque_Nm");
+    e.done();
+  }
+  Topology& t = p.topology;
+  TableReader tt = top.table("topology");
+  const auto names = tt.strings("members");
+  if (names.size() > 100) tt.fail("members", "more than 100 members");
+  for (std::size_t k = 0; k < names.size(); ++k) {
+    if (names[k] == "ground") tt.fail("members", "\"ground\" is reserved (ω = 0): do not list it");
+    if (t.member(names[k]) != -2) tt.fail("members", fmt::format("'{}' is named twice", names[k]));
+    t.members.push_back(names[k]);
+  }
+  {
+    TableReader in = tt.table("input");
+    t.input = member_of(in, t, "member", false);
+    in.done();
+    TableReader out = tt.table("output");
+    t.output = member_of(out, t, "member", false);
+    out.done();
+  }
+  if (tt.has("planetary"))
+    for (TableReader& r : tt.tables("planetary")) {
+      TopoPlanetary g;
+      g.name = r.string("name");
+      g.sun = member_of(r, t, "sun", false);
+      g.carrier = member_of(r, t, "carrier", false);
+      g.ring = member_of(r, t, "ring", false);
+      const long long zs = r.integer("z_sun", 0), zr = r.integer("z_ring", 0), n = r.integer("planets", 3);
+      if (zs <= 0 || zs > 10000) r.fail("z_sun", "must be a positive tooth count");
+      if (zr <= zs || zr > 10000) r.fail("z_ring", "must be a tooth count above z_sun");
+      if (n < 1 || n > 64) r.fail("planets", "must be 1 to 64");
+      g.z_sun = int(zs);
+      g.z_ring = int(zr);
+      g.planets = int(n);
+      g.double_planet = r.choice("planet", {"single", "double"}, "single") == "double";
+      g.eta0 = r.optional_positive("eta0").value_or(1.0);
+      if (g.eta0 > 1.0) r.fail("eta0", "must be at most 1");
+      r.done();
+      t.planetaries.push_back(g);
+    }
+  if (tt.has("gear"))
+    for (TableReader& r : tt.tables("gear")) {
+      TopoGear g;
+      g.name = r.string("name");
+      g.from = member_of(r, t, "from", false);
+      g.to = member_of(r, t, "to", false);
+      g.ratio = ratio_of(r, "ratio");
+      if (g.ratio == 0.0) r.fail("ratio", "must not be zero");
+      g.eta = r.optional_positive("eta").value_or(1.0);
+      if (g.eta > 1.0) r.fail("eta", "must be at most 1");
+      r.done();
+      t.gears.push_back(g);
+    }
+  bool have_pump = false, have_motor = false;
+  for (TableReader& r : tt.tables("unit")) {
+    const std::string name = r.choice("name", {"pump", "motor"});
+    TopoUnit& u = name == "pump" ? t.pump : t.motor;
+    if ((name == "pump" ? have_pump : have_motor)) r.fail("name", "the " + name + " is given twice");
+    (name == "pump" ? have_pump : have_motor) = true;
+    u.name = name;
+    u.shaft = member_of(r, t, "shaft", false);
+    u.eps_min = r.optional_number("eps_min").value_or(name == "pump" ? -1.0 : 0.0);
+    u.eps_max = r.optional_number("eps_max").value_or(1.0);
+    if (!(u.eps_min >= -1.0 && u.eps_max <= 1.0 && u.eps_min <= u.eps_max)) r.fail("eps_min", "needs −1 ≤ eps_min ≤ eps_max ≤ 1");
+    if (name == "motor" && u.eps_max <= 0.0) r.fail("eps_max", "the motor's setting must reach above 0");
+    r.done();
+  }
+  if (!have_pump || !have_motor) tt.fail("unit", "give both units: { name = \"pump\", shaft = … } and { name = \"motor\", shaft = … }");
+  if (tt.has("clutch"))
+    for (TableReader& r : tt.tables("clutch")) {
+      TopoClutch c;
+      c.name = r.string("name");
+      c.a = member_of(r, t, "a", false);
+      c.b = member_of(r, t, "b", true);
+      if (c.a == c.b) r.fail("b", fmt::format("joins member '{}' to itself", t.members[std::size_t(c.a)]));
+      r.done();
+      t.clutches.push_back(c);
+    }
+  if (tt.has("range") && tt.is_array("range") && tt.tables("range").size() > 32) tt.fail("range", "more than 32 ranges");
+  for (TableReader& r : tt.tables("range")) {
+    TopoRange g;
+    g.name = r.string("name");
+    for (const std::string& c : r.strings("engaged")) {
+      int k = -1;
+      for (std::size_t i = 0; i < t.clutches.size(); ++i)
+        if (t.clutches[i].name == c) k = int(i);
+      if (k < 0) r.fail("engaged", fmt::format("'{}' is not one of topology.clutch", c));
+      g.engaged.push_back(k);
+    }
+    r.done();
+    t.ranges.push_back(g);
+  }
+  tt.done();
+  top.done();
+  t.D_1 = p.pump.displacement;
+  t.D_2 = p.motor.displacement;
+  try {
+    t.validate();
+  } catch (const std::invalid_argument& e) {
+    throw ProblemError(fmt::format("{}: {}", one_line(path), one_line(e.what())));
+  }
+  return p;
+}
+
+TopologyProblem load_topology_problem(const std::string& path) {
+  return parse_topology_problem(read_text_file(path, "problem file"), path);
+}
+
+nlohmann::json ranges_json(const TopologyProblem& p, const RangeAnalysis& a) {
+  nlohmann::json ranges = nlohmann::json::array(), shifts = nlohmann::json::array();
+  const double to_kmh = p.omega_e * p.wheel_radius / p.final_drive / units::kmh;
+  for (const RangeSummary& r : a.ranges) {
+    nlohmann::json fm = nlohmann::json::array();
+    for (std::size_t k = 0; k < r.full_mechanical_ratios.size(); ++k)
+      fm.push_back({{"ratio", r.full_mechanical_ratios[k]}, {"unit_at_rest", r.full_mechanical_unit[k]}});
+    ranges.push_back({{"name", r.name},
+                      {"engaged", r.engaged},
+                      {"ratio_min", number_or_null(r.ratio_min)},
+                      {"ratio_max", number_or_null(r.ratio_max)},
+                      {"bounded", r.bounded},
+                      {"v_min_kmh", number_or_null(r.ratio_min * to_kmh)},
+                      {"v_max_kmh", number_or_null(r.ratio_max * to_kmh)},
+                      {"full_mechanical_ratios", [&] {
+                         nlohmann::json x = nlohmann::json::array();
+                         for (double v : r.full_mechanical_ratios) x.push_back(v);
+                         return x;
+                       }()},
+                      {"full_mechanical", fm}});
+  }
+  for (const ShiftPoint& s : a.shifts)
+    shifts.push_back({{"from", s.from},
+                      {"to", s.to},
+                      {"clutch", s.clutch},
+                      {"ratio", number_or_null(s.ratio)},
+                      {"v_kmh", number_or_null(s.ratio * to_kmh)},
+                      {"synchronous", s.synchronous},
+                      {"eps_1", s.synchronous ? nlohmann::json(s.eps_1) : nlohmann::json(nullptr)},
+                      {"eps_2", s.synchronous ? nlohmann::json(s.eps_2) : nlohmann::json(nullptr)}});
+  return {{"problem", p.path}, {"name", p.name}, {"source", p.source}, {"engine_rpm", p.omega_e / units::rpm},
+          {"ranges", ranges}, {"shifts", shifts}, {"inputs", p.echo}};
+}
+
+void write_control_csv(std::ostream& out, const TopologyProblem& p, int points_per_range) {
+  const Topology& t = p.topology;
+  out << "range,sigma,eps_1,eps_2,ratio,v_kmh,pump_rpm,motor_rpm\n";
+  for (std::size_t r = 0; r < t.ranges.size(); ++r) {
+    const RangeKinematics k = range_kinematics(t, int(r));
+    for (int i = 0; i < points_per_range; ++i) {
+      const double sigma = 2.0 * i / (points_per_range - 1);
+      const Settings s = settings_at(t, sigma);
+      const double a = s.eps_1 * t.D_1, b = s.eps_2 * t.D_2, R = k.ratio(t.output, a, b);
+      if (!std::isfinite(R)) continue;
+      out << fmt::format("{},{:.4f},{:.6g},{:.6g},{:.8g},{:.6g},{:.6g},{:.6g}\n", t.ranges[r].name, sigma, s.eps_1, s.eps_2, R,
+                         R * p.omega_e * p.wheel_radius / p.final_drive / units::kmh,
+                         k.ratio(t.pump.shaft, a, b) * p.omega_e / units::rpm, k.ratio(t.motor.shaft, a, b) * p.omega_e / units::rpm);
+    }
+  }
+}
+
+}  // namespace hmt::io

@@ -1,0 +1,151 @@
+// Generic topologies: a one-range layout of each circuit equals the k-ratio model (speeds and
+// lossless torques), Willis and power balance at random states, the ranges of the two-range
+// tractor against closed forms, and the bad-topology classes.
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <random>
+
+#include "hmt/io/topology_problem.hpp"
+#include "hmt/steady_state.hpp"
+#include "hmt/units.hpp"
+
+using namespace hmt;
+
+namespace {
+
+// The output-coupled k-form as a layout: carrier = engine, the sun drives the pump through
+// g_s, the ring is geared to the output by g_r, the motor to the output by 1/k_hm:
+// ω_p = g_s·((1 − i0)·ω_e + i0·g_r·ω_o) = k_p·ω_e − k_mp·ω_o.
+Topology output_coupled(double k_p, double k_mp, double k_hm, double D_1, double D_2) {
+  Topology t;
+  t.members = {"e", "s", "r", "p", "m", "out"};
+  t.input = 0;
+  t.output = 5;
+  TopoPlanetary g{"PG", 1, 0, 2, 40, 80, 3, false, 1.0};
+  const double i0 = g.i0(), g_s = k_p / (1.0 - i0), g_r = -k_mp / (g_s * i0);
+  t.planetaries = {g};
+  t.gears = {{"sun_pump", 1, 3, g_s, 1.0}, {"out_ring", 5, 2, g_r, 1.0}, {"out_motor", 5, 4, 1.0 / k_hm, 1.0}};
+  t.ranges = {{"1", {}}};
+  t.pump = {"pump", 3, -1.0, 1.0};
+  t.motor = {"motor", 4, 0.0, 1.0};
+  t.D_1 = D_1;
+  t.D_2 = D_2;
+  return t;
+}
+
+// The input-coupled k-form: the pump on the engine by k_p, the planetary's carrier is the
+// output, its ring geared to the engine, its sun to the motor:
+// ω_o = (g_s·ω_m − i0·g_r·ω_e)/(1 − i0) = k_hm·ω_m + k_m·ω_e.
+Topology input_coupled(double k_p, double k_m, double k_hm, double D_1, double D_2) {
+  Topology t;
+  t.members = {"e", "p", "m", "s", "r", "out"};
+  t.input = 0;
+  t.output = 5;
+  TopoPlanetary g{"PG", 3, 5, 4, 40, 80, 3, false, 1.0};
+  const double i0 = g.i0(), g_s = k_hm * (1.0 - i0), g_r = -k_m * (1.0 - i0) / i0;
+  t.planetaries = {g};
+  t.gears = {{"pump_drive", 0, 1, k_p, 1.0}, {"motor_sun", 2, 3, g_s, 1.0}, {"engine_ring", 0, 4, g_r, 1.0}};
+  t.ranges = {{"1", {}}};
+  t.pump = {"pump", 1, -1.0, 1.0};
+  t.motor = {"motor", 2, 0.0, 1.0};
+  t.D_1 = D_1;
+  t.D_2 = D_2;
+  return t;
+}
+
+}  // namespace
+
+TEST_CASE("A one-range layout of each circuit equals the k-ratio model: speeds, torques, dp", "[topology]") {
+  std::mt19937_64 g(11);
+  std::uniform_real_distribution<double> k(0.4, 2.5), e1(0.05, 1.0), e2(0.1, 1.0);
+  for (int trial = 0; trial < 40; ++trial) {
+    const bool oc = trial % 2 == 0;
+    const double k_p = k(g), k_2 = k(g), k_hm = k(g), D_1 = 100 * units::cm3_per_rev * k(g), D_2 = 150 * units::cm3_per_rev * k(g);
+    const Topology t = oc ? output_coupled(k_p, k_2, k_hm, D_1, D_2) : input_coupled(k_p, k_2, k_hm, D_1, D_2);
+    REQUIRE_NOTHROW(t.validate());
+    const double w_e = 200.0, eps_1 = e1(g), eps_2 = e2(g), a = eps_1 * D_1, b = eps_2 * D_2, M_o = 800.0;
+    double w_o, w_1, w_2, dp, M_e;
+    if (oc) {
+      const OutputCoupled<double> c{k_p, k_2, k_hm};
+      w_o = lossless_output_speed(c, w_e, a, b);
+      const UnitSpeeds<double> u = unit_speeds(c, w_e, w_o);
+      w_1 = u.omega_1;
+      w_2 = u.omega_2;
+      dp = M_o / output_torque_per_dp(c, a, b);
+      M_e = dp * engine_torque_per_dp(c, a, b);
+    } else {
+      const InputCoupled<double> c{k_p, k_2, k_hm};
+      w_o = lossless_output_speed(c, w_e, a, b);
+      const UnitSpeeds<double> u = unit_speeds(c, w_e, w_o);
+      w_1 = u.omega_1;
+      w_2 = u.omega_2;
+      dp = M_o / output_torque_per_dp(c, a, b);
+      M_e = dp * engine_torque_per_dp(c, a, b);
+    }
+    INFO((oc ? "output" : "input") << " coupled, trial " << trial);
+    const std::vector<double> w = member_speeds(t, 0, w_e, eps_1, eps_2);
+    CHECK_THAT(w[std::size_t(t.output)], Catch::Matchers::WithinRel(w_o, 1e-12));
+    CHECK_THAT(w[std::size_t(t.pump.shaft)], Catch::Matchers::WithinRel(w_1, 1e-12));
+    CHECK_THAT(w[std::size_t(t.motor.shaft)], Catch::Matchers::WithinRel(w_2, 1e-12));
+    // The linear-fractional form gives the same speeds.
+    const RangeKinematics kin = range_kinematics(t, 0);
+    CHECK_THAT(kin.ratio(t.output, a, b) * w_e, Catch::Matchers::WithinRel(w_o, 1e-12));
+    // Torques by the transpose.
+    const RangeStatics s = range_statics(t, 0, eps_1, eps_2, M_o);
+    CHECK_THAT(s.dp, Catch::Matchers::WithinRel(dp, 1e-12));
+    CHECK_THAT(s.M_e, Catch::Matchers::WithinRel(M_e, 1e-12));
+    // Lossless power balance and Willis at the solved state.
+    CHECK_THAT(s.M_e * w_e, Catch::Matchers::WithinRel(M_o * w[std::size_t(t.output)], 1e-12));
+    const TopoPlanetary& pg = t.planetaries[0];
+    const double willis = w[std::size_t(pg.sun)] - pg.i0() * w[std::size_t(pg.ring)] - (1 - pg.i0()) * w[std::size_t(pg.carrier)];
+    CHECK(std::abs(willis) < 1e-12 * w_e);
+  }
+}
+
+TEST_CASE("hmt ranges on the two-range tractor: limits, full-mechanical and shift points against closed forms", "[topology][cli]") {
+  const io::TopologyProblem p = io::load_topology_problem(std::string(HMT_SOURCE_DIR) + "/problems/tractor_two_range_topology.toml");
+  const RangeAnalysis r = analyse_ranges(p.topology);
+  REQUIRE(r.ranges.size() == 2);
+  // Closed form: ω_p = 3ω_e − 2ω_x (i0 = −2) and ε_1·D_1·ω_p = ε_2·D_2·ω_x give
+  // ω_x/ω_e = 3a/(2a + b): 0 at ε_1 = 0, 1 at ε_1 = ε_2 = 1 (D_1 = D_2), 1.5 at ε_2 = 0 (pump at rest).
+  for (int k = 0; k < 2; ++k) {
+    const double g = k == 0 ? 0.8 : 2.03;
+    CHECK(r.ranges[k].ratio_min == Approx(0.0).margin(1e-12));
+    CHECK(r.ranges[k].ratio_max == Approx(1.5 * g).epsilon(1e-12));
+    REQUIRE(r.ranges[k].full_mechanical_ratios.size() == 2);
+    CHECK(r.ranges[k].full_mechanical_ratios[0] == Approx(1.5 * g).epsilon(1e-12));
+    CHECK(r.ranges[k].full_mechanical_unit[0] == "pump");
+  }
+  // The on-coming clutch slips by (2.03 − 0.8)·ω_x: synchronous only at rest.
+  REQUIRE(r.shifts.size() == 1);
+  CHECK(r.shifts[0].clutch == "KH");
+  CHECK(r.shifts[0].synchronous);
+  CHECK(r.shifts[0].ratio == Approx(0.0).margin(1e-12));
+}
+
+TEST_CASE("Bad topologies exit with a message naming the element", "[topology][errors]") {
+  const std::string path = std::string(HMT_SOURCE_DIR) + "/problems/tractor_two_range_topology.toml";
+  const std::string text = io::read_text_file(path, "problem");
+  const auto refused = [&](const std::string& from, const std::string& to, std::vector<std::string> says) {
+    std::string t = text;
+    const auto at = t.find(from);
+    REQUIRE(at != std::string::npos);
+    t.replace(at, from.size(), to);
+    INFO(to);
+    try {
+      io::parse_topology_problem(t, path);
+      FAIL("accepted");
+    } catch (const io::ProblemError& e) {
+      for (const auto& s : says) CHECK_THAT(e.what(), Catch::Contains(s));
+    }
+  };
+  refused("{ name = \"road\", engaged = [\"KH\"] }", "{ name = \"road\", engaged = [\"KH\", \"KL\"] }", {"range 'road'", "1 degrees of freedom"});
+  refused("{ name = \"road\", engaged = [\"KH\"] }", "{ name = \"road\", engaged = [] }", {"range 'road'", "3 degrees of freedom", "free"});
+  refused("{ name = \"KL\", a = \"y1\", b = \"out\" }", "{ name = \"KL\", a = \"y9\", b = \"out\" }", {"clutch[1].a", "y9", "not one of"});
+  refused("{ name = \"KL\", a = \"y1\", b = \"out\" }", "{ name = \"KL\", a = \"y1\", b = \"y1\" }", {"clutch[1].b", "itself"});
+  refused("z_sun = 30, z_ring = 60", "z_sun = 31, z_ring = 60", {"planetary 'PG'", "even"});
+  refused("z_sun = 30, z_ring = 60", "z_sun = 28, z_ring = 60", {"planetary 'PG'", "planets = 3"});
+  refused("ratio = \"203/100\"", "ratio = \"203/0\"", {"gear[3].ratio"});
+  refused("engaged = [\"KL\"]", "engaged = [\"KX\"]", {"range[1].engaged", "KX"});
+}
