@@ -149,3 +149,33 @@ TEST_CASE("Bad topologies exit with a message naming the element", "[topology][e
   refused("ratio = \"203/100\"", "ratio = \"203/0\"", {"gear[3].ratio"});
   refused("engaged = [\"KL\"]", "engaged = [\"KX\"]", {"range[1].engaged", "KX"});
 }
+
+TEST_CASE("A synchronous shift: the compound layout's on-coming clutch has no slip where the closed form says", "[topology]") {
+  const io::TopologyProblem p = io::load_topology_problem(std::string(HMT_SOURCE_DIR) + "/problems/compound_two_range_topology.toml");
+  const RangeAnalysis r = analyse_ranges(p.topology);
+  // Range "hydro": ω_out = ω_m/2 with ω_m = (ε_1/ε_2)·ω_e (equal displacements, pump at engine speed).
+  // Range "split": ω_c = (ω_s − i0·ω_r)/(1 − i0) with i0 = −2, ω_r = ω_e, ω_s = −ω_m/2.
+  // K2 slips by ω_c − ω_m/2 in "hydro": zero at ω_m = ω_e, i.e. ε_1 = ε_2 = 1, ratio 1/2.
+  REQUIRE(r.shifts.size() == 1);
+  const ShiftPoint& s = r.shifts[0];
+  CHECK(s.synchronous);
+  CHECK(s.clutch == "K2");
+  CHECK(s.ratio == Approx(0.5).epsilon(1e-12));
+  CHECK(s.eps_1 == Approx(1.0).epsilon(1e-12));
+  CHECK(s.eps_2 == Approx(1.0).epsilon(1e-12));
+  // Both ranges give the same member speeds at the shift (the ratio is continuous).
+  const std::vector<double> w1 = member_speeds(p.topology, 0, 1.0, 1.0, 1.0), w2 = member_speeds(p.topology, 1, 1.0, 1.0, 1.0);
+  for (std::size_t k = 0; k < w1.size(); ++k) CHECK(w1[k] == Approx(w2[k]).margin(1e-12));
+  // "split" is full-mechanical where the motor stands: ω_c = 2/3·ω_e. Its ratio runs from 5/6
+  // (ε_1 = −1, ω_m = −ω_e) down through the shift to 1/3 at ε_2 = 0.5 (ω_m = 2ω_e).
+  REQUIRE(r.ranges.size() == 2);
+  const RangeSummary& sp = r.ranges[1];
+  REQUIRE(sp.full_mechanical_ratios.size() == 1);
+  CHECK(sp.full_mechanical_unit[0] == "motor");
+  CHECK(sp.full_mechanical_ratios[0] == Approx(2.0 / 3.0).epsilon(1e-12));
+  CHECK(sp.ratio_max == Approx(5.0 / 6.0).epsilon(1e-12));
+  CHECK(sp.ratio_min == Approx(1.0 / 3.0).epsilon(1e-12));
+  // "hydro": from −1/2 (reverse, ε_1 = −1) to 1 (ε_2 = 0.5), the motor at rest at standstill.
+  CHECK(r.ranges[0].ratio_min == Approx(-0.5).epsilon(1e-12));
+  CHECK(r.ranges[0].ratio_max == Approx(1.0).epsilon(1e-12));
+}
