@@ -179,3 +179,49 @@ TEST_CASE("A synchronous shift: the compound layout's on-coming clutch has no sl
   CHECK(r.ranges[0].ratio_min == Approx(-0.5).epsilon(1e-12));
   CHECK(r.ranges[0].ratio_max == Approx(1.0).epsilon(1e-12));
 }
+
+TEST_CASE("Mesh losses in the carrier frame: the hand-derived case where sun power and carrier-frame power differ in sign", "[topology][losses]") {
+  io::TopologyProblem p = io::load_topology_problem(std::string(HMT_SOURCE_DIR) + "/problems/tractor_two_range_topology.toml");
+  Topology& t = p.topology;
+  for (TopoGear& g : t.gears) g.eta = 1.0;
+  const double eta = 0.98;
+  t.planetaries[0].eta0 = eta;
+  t.D_2 = t.D_1;
+  // ε_1 = 1, ε_2 = 0.5: a = 2b, ω_x = 3a/(2a + b)·ω_e = 1.2·ω_e, ω_s = 3ω_e − 2ω_x = 0.6·ω_e.
+  // The pump takes power from the sun (ω_s > 0), but in the carrier frame ω_s − ω_c = −0.4·ω_e:
+  // the sun drives the set there, w = +1, T_r = −i0·η·T_s. Torque balances (T_s = a·Δp on the
+  // sun, x: 2η·a·Δp + b·Δp = g·M_o, carrier M_e = (1 + 2η)·a·Δp) give
+  //   M_e = 2·(1 + 2η)·g·M_o/(4η + 1);
+  // the absolute-power rule (w = −1) would give M_e·ω_e < M_o·ω_o: energy from nothing.
+  const double g = 0.8, M_o = 1000.0, w_e = 188.5;
+  const LossyStatics s = range_statics_lossy(t, 0, w_e, 1.0, 0.5, M_o);
+  REQUIRE(s.converged);
+  CHECK(s.M_e == Approx(2.0 * (1.0 + 2.0 * eta) * g * M_o / (4.0 * eta + 1.0)).epsilon(1e-12));
+  const double w_o = member_speeds(t, 0, w_e, 1.0, 0.5)[std::size_t(t.output)];
+  CHECK(w_o == Approx(1.2 * g * w_e).epsilon(1e-12));
+  CHECK(s.loss > 0);
+  CHECK(std::abs(s.M_e * w_e - M_o * w_o - s.loss) < 1e-9 * s.M_e * w_e);
+}
+
+TEST_CASE("Power balance with mesh losses on every range and setting, circulating power included", "[topology][losses]") {
+  for (const char* name : {"tractor_two_range_topology", "compound_two_range_topology"}) {
+    const io::TopologyProblem p = io::load_topology_problem(std::string(HMT_SOURCE_DIR) + "/problems/" + name + ".toml");
+    Topology t = p.topology;
+    for (TopoPlanetary& pg : t.planetaries) pg.eta0 = 0.97;
+    for (TopoGear& g : t.gears) g.eta = 0.98;
+    for (std::size_t r = 0; r < t.ranges.size(); ++r)
+      for (double sigma = 0.05; sigma < 2.0; sigma += 0.1) {
+        const Settings st = settings_at(t, sigma);
+        const std::vector<double> w = member_speeds(t, int(r), 200.0, st.eps_1, st.eps_2);
+        const double w_o = w[std::size_t(t.output)];
+        if (std::abs(w_o) < 1e-6) continue;
+        for (double M_o : {800.0, -500.0}) {  // driving and braking
+          INFO(name << " range " << r << " σ " << sigma << " M_o " << M_o);
+          const LossyStatics s = range_statics_lossy(t, int(r), 200.0, st.eps_1, st.eps_2, M_o);
+          REQUIRE(s.converged);
+          for (double l : s.element_loss) CHECK(l >= -1e-9 * std::abs(M_o * w_o));
+          CHECK(std::abs(s.M_e * 200.0 - M_o * w_o - s.loss) <= 1e-9 * (std::abs(s.M_e * 200.0) + std::abs(M_o * w_o)));
+        }
+      }
+  }
+}

@@ -283,6 +283,77 @@ RangeStatics range_statics(const Topology& t, int range, double eps_1, double ep
   return s;
 }
 
+LossyStatics range_statics_lossy(const Topology& t, int range, double omega_e, double eps_1, double eps_2, double M_o) {
+  const int n = int(t.members.size());
+  const std::vector<double> w = member_speeds(t, range, omega_e, eps_1, eps_2);
+  const std::size_t np = t.planetaries.size(), ng = t.gears.size();
+  std::vector<int> sign(np + ng, 1);
+  LossyStatics out;
+  out.element_loss.assign(np + ng, 0.0);
+  std::vector<double> mu;
+  for (int it = 0; it < 20; ++it) {
+    out.iterations = it + 1;
+    // Torque rows: the kinematic rows with the loss coefficients in place of i0 and k.
+    MatrixXd B = rows_of(t, range);
+    for (std::size_t k = 0; k < np; ++k) {
+      const TopoPlanetary& p = t.planetaries[k];
+      const double c = p.i0() * std::pow(p.eta0, sign[k]);
+      B(int(k), p.sun) = 1.0;
+      B(int(k), p.ring) = -c;
+      B(int(k), p.carrier) = -(1.0 - c);
+    }
+    for (std::size_t k = 0; k < ng; ++k) {
+      const TopoGear& g = t.gears[k];
+      B(int(np + k), g.to) = 1.0;
+      B(int(np + k), g.from) = -g.ratio / std::pow(g.eta, sign[np + k]);
+    }
+    B(n - 1, t.pump.shaft) += eps_1 * t.D_1;
+    B(n - 1, t.motor.shaft) -= eps_2 * t.D_2;
+    mu.assign(std::size_t(n), 0.0);
+    mu[std::size_t(t.output)] = M_o;
+    if (eliminate(B.transpose(), &mu) == 0.0) return out;
+    // Element torques (into the element at each port) from its multiplier, and the signs. An
+    // element that carries no power (an idle gear of another range) keeps its sign: round-off
+    // would flip it back and forth.
+    bool changed = false;
+    const double idle = 1e-9 * std::abs(M_o * w[std::size_t(t.output)]) + 1e-300;
+    const auto update = [&](std::size_t k, double P) {
+      if (std::abs(P) <= idle) return;
+      const int sg = P > 0 ? 1 : -1;
+      changed = changed || sg != sign[k];
+      sign[k] = sg;
+    };
+    for (std::size_t k = 0; k < np; ++k) {
+      const TopoPlanetary& p = t.planetaries[k];
+      const double c = p.i0() * std::pow(p.eta0, sign[k]);
+      const double T_s = mu[k], T_r = -c * T_s, T_c = -(1.0 - c) * T_s;
+      // The element's torques act on the members; into the set they are their negatives.
+      update(k, -T_s * (w[std::size_t(p.sun)] - w[std::size_t(p.carrier)]));  // carrier-frame power into the set
+      out.element_loss[k] = T_s * w[std::size_t(p.sun)] + T_r * w[std::size_t(p.ring)] + T_c * w[std::size_t(p.carrier)];
+    }
+    for (std::size_t k = 0; k < ng; ++k) {
+      const TopoGear& g = t.gears[k];
+      const double e = std::pow(g.eta, sign[np + k]);
+      const double T_to = mu[np + k], T_from = -g.ratio / e * T_to;
+      update(np + k, -T_from * w[std::size_t(g.from)]);  // power into the gear at its from side
+      out.element_loss[np + k] = T_to * w[std::size_t(g.to)] + T_from * w[std::size_t(g.from)];
+    }
+    if (!changed) {
+      out.converged = true;
+      break;
+    }
+  }
+  // The element's torques on the members deliver −loss: the loss is the power they take.
+  out.loss = 0.0;
+  for (double& l : out.element_loss) {
+    l = -l;
+    out.loss += l;
+  }
+  out.M_e = mu[std::size_t(n - 2)];
+  out.dp = -mu[std::size_t(n - 1)];
+  return out;
+}
+
 Settings settings_at(const Topology& t, double sigma) {
   const TopoUnit &p = t.pump, &m = t.motor;
   if (sigma <= 1.0) return {p.eps_min + sigma * (p.eps_max - p.eps_min), m.eps_max};

@@ -88,6 +88,21 @@ struct RangeStatics {
 };
 RangeStatics range_statics(const Topology& t, int range, double eps_1, double eps_2, double M_o);
 
+// The same with the mesh losses of planetaries and gears (the units lossless). A planetary
+// loses in the carrier-fixed frame: T_r/T_s = −i0·η0^w with w = sign(T_s·(ω_s − ω_c)) — the sign
+// of the carrier-frame power at the sun, not of an absolute member power (they differ where
+// power circulates); a gear T_to = −η^w·T_from/k with w = sign(T_from·ω_from). The torque rows
+// are the kinematic rows with these coefficients; w is found by iteration (ideal solve, signs,
+// re-solve until no sign changes). The speeds are those of member_speeds(ω_e).
+struct LossyStatics {
+  double M_e = 0, dp = 0;
+  std::vector<double> element_loss;  // [W] per planetary, then per gear (≥ 0)
+  double loss = 0;                   // their sum [W]
+  int iterations = 0;
+  bool converged = false;            // the signs settled
+};
+LossyStatics range_statics_lossy(const Topology& t, int range, double omega_e, double eps_1, double eps_2, double M_o);
+
 // The settings path of the units: ε_1 from its minimum to its maximum at ε_2's maximum, then
 // ε_2 down to its minimum at ε_1's maximum (the control law of today's circuits), by σ ∈ [0, 2].
 struct Settings {
