@@ -1,8 +1,6 @@
 // `hmt ranges PROBLEM.toml [--format text|json] [--out-dir DIR]`: the ranges of a layout given
 // by a [topology] — engaged clutches, ratio limits, full-mechanical points, shift points with
 // their synchronism — and the control table (CSV).
-#include <filesystem>
-#include <fstream>
 #include <iostream>
 
 #include <fmt/format.h>
@@ -10,6 +8,7 @@
 #include "commands.hpp"
 #include "hmt/io/topology_problem.hpp"
 #include "hmt/units.hpp"
+#include "outputs.hpp"
 
 namespace hmt::cli {
 namespace {
@@ -22,7 +21,6 @@ struct RangesArgs {
 };
 
 int run_ranges(const RangesArgs& a) {
-  namespace fs = std::filesystem;
   io::TopologyProblem p;
   try {
     p = io::load_topology_problem(a.problem);
@@ -31,29 +29,13 @@ int run_ranges(const RangesArgs& a) {
     return kExitBadInput;
   }
   const RangeAnalysis r = analyse_ranges(p.topology);  // validated by the reader
-  std::error_code ec;
-  fs::create_directories(a.out_dir, ec);
-  if (ec || !fs::is_directory(a.out_dir)) {
-    std::cerr << "hmt ranges: --out-dir " << one_line(a.out_dir) << ": cannot create the output folder\n";
-    return kExitFailure;
-  }
-  const std::string prefix = (fs::path(a.out_dir) / fs::path(a.problem).stem()).string();
-  std::vector<std::string> written;
-  const auto write = [&](const std::string& path, const auto& body) {
-    std::ofstream f(path);
-    body(f);
-    f.close();
-    if (!f) {
-      std::cerr << "hmt ranges: " << one_line(path) << ": cannot write the file\n";
-      return false;
-    }
-    written.push_back(path);
-    return true;
-  };
+  std::optional<Outputs> out = Outputs::open("ranges", a.out_dir, a.problem);
+  if (!out) return kExitFailure;
+  const std::string& prefix = out->prefix();
   const nlohmann::json j = io::ranges_json(p, r);
-  if (!write(prefix + "_control.csv", [&](std::ostream& f) { io::write_control_csv(f, p); })) return kExitFailure;
+  if (!out->write(prefix + "_control.csv", [&](std::ostream& f) { io::write_control_csv(f, p); })) return kExitFailure;
   if (a.format == "json") {
-    if (!write(prefix + ".json", [&](std::ostream& f) { f << j.dump(1) << "\n"; })) return kExitFailure;
+    if (!out->write(prefix + ".json", [&](std::ostream& f) { f << j.dump(1) << "\n"; })) return kExitFailure;
     std::cout << j.dump(1) << "\n";
     return 0;
   }
@@ -85,9 +67,7 @@ int run_ranges(const RangesArgs& a) {
                                  s.from, s.to, s.clutch);
     }
   }
-  std::cout << "\n  wrote ";
-  for (std::size_t i = 0; i < written.size(); ++i) std::cout << (i ? ", " : "") << written[i];
-  std::cout << "\n";
+  std::cout << "\n  wrote " << out->list() << "\n";
   return 0;
 }
 

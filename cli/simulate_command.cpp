@@ -10,6 +10,7 @@
 #include "hmt/input_file.hpp"
 #include "hmt/io/cycle_run.hpp"
 #include "interrupt.hpp"
+#include "outputs.hpp"
 
 namespace hmt::cli {
 namespace {
@@ -46,7 +47,6 @@ struct ProgressBar {
 };
 
 int run_simulate_command(const SimulateArgs& a) {
-  namespace fs = std::filesystem;
   io::CycleProblem p;
   try {
     p = io::load_cycle_problem(a.problem, io::kDesignTables);  // a cycle design file: its base design
@@ -68,12 +68,8 @@ int run_simulate_command(const SimulateArgs& a) {
       return kExitBadInput;
     }
   }
-  std::error_code ec;
-  fs::create_directories(a.out_dir, ec);
-  if (ec || !fs::is_directory(a.out_dir)) {
-    std::cerr << "hmt simulate: --out-dir " << one_line(a.out_dir) << ": cannot create the output folder\n";
-    return kExitFailure;
-  }
+  std::optional<Outputs> out = Outputs::open("simulate", a.out_dir, a.problem);
+  if (!out) return kExitFailure;
   io::CycleRun run;
   {
     ProgressBar bar{a.quiet};
@@ -86,32 +82,20 @@ int run_simulate_command(const SimulateArgs& a) {
   }
   const bool interrupted = run.result.status == SimulationStatus::interrupted;
   if (interrupted) clear_interrupt();
-  const std::string prefix = (fs::path(a.out_dir) / fs::path(a.problem).stem()).string();
-  std::vector<std::string> written;
-  const auto write = [&](const std::string& path, const auto& body) {
-    std::ofstream f(path);
-    body(f);
-    f.close();
-    if (!f) {
-      std::cerr << "hmt simulate: " << one_line(path) << ": cannot write the file\n";
-      return false;
-    }
-    written.push_back(path);
-    return true;
-  };
-  if (!write(prefix + ".csv", [&](std::ostream& f) { io::write_series_csv(f, run); })) return kExitFailure;
-  if (a.format == "json" && !write(prefix + ".json", [&](std::ostream& f) { f << io::run_json(p, run).dump(1) << "\n"; }))
+  const std::string& prefix = out->prefix();
+  if (!out->write(prefix + ".csv", [&](std::ostream& f) { io::write_series_csv(f, run); })) return kExitFailure;
+  if (a.format == "json" && !out->write(prefix + ".json", [&](std::ostream& f) { f << io::run_json(p, run).dump(1) << "\n"; }))
     return kExitFailure;
   std::string note;
   if (a.plot && run.result.ok()) {
     std::string why;
-    if (auto pngs = io::plot_cycle(p, run, prefix + ".csv", prefix, why)) written.insert(written.end(), pngs->begin(), pngs->end());
+    if (auto pngs = io::plot_cycle(p, run, prefix + ".csv", prefix, why))
+      for (const auto& png : *pngs) out->add(png);
     else note = why;
   }
   if (!a.quiet || !run.result.ok()) {
     std::cout << io::cycle_summary(p, run) << "  wrote    ";
-    for (std::size_t i = 0; i < written.size(); ++i) std::cout << (i ? ", " : "") << written[i];
-    std::cout << "\n";
+    std::cout << out->list() << "\n";
   }
   if (!note.empty()) std::cerr << "hmt simulate: " << note << "\n";
   if (interrupted) {

@@ -1,7 +1,5 @@
 // `hmt study power-range PROBLEM.toml` and `hmt study working-cycle PROBLEM.toml`: the
 // thesis's chapter-6 studies (io/study.hpp), with the thesis's figures beside ours.
-#include <filesystem>
-#include <fstream>
 #include <iostream>
 
 #include <fmt/format.h>
@@ -10,6 +8,7 @@
 #include "hmt/io/study.hpp"
 #include "hmt/units.hpp"
 #include "interrupt.hpp"
+#include "outputs.hpp"
 
 namespace hmt::cli {
 namespace {
@@ -26,22 +25,10 @@ std::string pct(double x) { return std::isfinite(x) ? fmt::format("{:.2f}", 100 
 
 // Writes DIR/STEM.json; false (with the message) when it cannot.
 bool write_json(const StudyArgs& a, const char* cmd, const nlohmann::json& j, std::string& path) {
-  namespace fs = std::filesystem;
-  std::error_code ec;
-  fs::create_directories(a.out_dir, ec);
-  if (ec || !fs::is_directory(a.out_dir)) {
-    std::cerr << "hmt study " << cmd << ": --out-dir " << one_line(a.out_dir) << ": cannot create the output folder\n";
-    return false;
-  }
-  path = (fs::path(a.out_dir) / fs::path(a.problem).stem()).string() + ".json";
-  std::ofstream f(path);
-  f << j.dump(1) << "\n";
-  f.close();
-  if (!f) {
-    std::cerr << "hmt study " << cmd << ": " << one_line(path) << ": cannot write the file\n";
-    return false;
-  }
-  return true;
+  std::optional<Outputs> out = Outputs::open(std::string("study ") + cmd, a.out_dir, a.problem);
+  if (!out) return false;
+  path = out->prefix() + ".json";
+  return out->write(path, [&](std::ostream& f) { f << j.dump(1) << "\n"; });
 }
 
 int run_power_range(const StudyArgs& a) {

@@ -66,23 +66,16 @@ TEST_CASE("A one-range layout of each circuit equals the k-ratio model: speeds, 
     REQUIRE_NOTHROW(t.validate());
     const double w_e = 200.0, eps_1 = e1(g), eps_2 = e2(g), a = eps_1 * D_1, b = eps_2 * D_2, M_o = 800.0;
     double w_o, w_1, w_2, dp, M_e;
-    if (oc) {
-      const OutputCoupled<double> c{k_p, k_2, k_hm};
+    const auto k_form = [&](const auto& c) {
       w_o = lossless_output_speed(c, w_e, a, b);
       const UnitSpeeds<double> u = unit_speeds(c, w_e, w_o);
       w_1 = u.omega_1;
       w_2 = u.omega_2;
       dp = M_o / output_torque_per_dp(c, a, b);
       M_e = dp * engine_torque_per_dp(c, a, b);
-    } else {
-      const InputCoupled<double> c{k_p, k_2, k_hm};
-      w_o = lossless_output_speed(c, w_e, a, b);
-      const UnitSpeeds<double> u = unit_speeds(c, w_e, w_o);
-      w_1 = u.omega_1;
-      w_2 = u.omega_2;
-      dp = M_o / output_torque_per_dp(c, a, b);
-      M_e = dp * engine_torque_per_dp(c, a, b);
-    }
+    };
+    if (oc) k_form(OutputCoupled<double>{k_p, k_2, k_hm});
+    else k_form(InputCoupled<double>{k_p, k_2, k_hm});
     INFO((oc ? "output" : "input") << " coupled, trial " << trial);
     const std::vector<double> w = member_speeds(t, 0, w_e, eps_1, eps_2);
     CHECK_THAT(w[std::size_t(t.output)], Catch::Matchers::WithinRel(w_o, 1e-12));
