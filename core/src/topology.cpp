@@ -97,8 +97,6 @@ int rank_of(MatrixXd A, double tol) {
 
 [[noreturn]] void fail(const std::string& what) { throw std::invalid_argument(what); }
 
-std::string member_name(const Topology& t, int k) { return k == kGround ? "ground" : t.members[std::size_t(k)]; }
-
 // The rows of a range without the flow row's coefficients (they are set by the caller):
 // planetaries, gears, engaged clutches, the engine row, then the flow row (last).
 MatrixXd rows_of(const Topology& t, int range) {
