@@ -24,3 +24,10 @@ target_compile_definitions(cycle PRIVATE HMT_PROBLEMS_DIR="${PROJECT_SOURCE_DIR}
 if(HMT_BUILD_TESTS)
   add_test(NAME benchmark_cycle_check COMMAND cycle --check)
 endif()
+
+add_executable(topology topology.cpp)
+target_link_libraries(topology PRIVATE hmt_io hmt_core hmt_options)
+target_compile_definitions(topology PRIVATE HMT_PROBLEMS_DIR="${PROJECT_SOURCE_DIR}/problems")
+if(HMT_BUILD_TESTS)
+  add_test(NAME benchmark_topology_check COMMAND topology --check)
+endif()
