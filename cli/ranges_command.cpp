@@ -18,6 +18,7 @@ struct RangesArgs {
   std::string format = "text";
   std::string out_dir = "out";
   bool quiet = false;
+  bool plot = true;
 };
 
 int run_ranges(const RangesArgs& a) {
@@ -34,6 +35,11 @@ int run_ranges(const RangesArgs& a) {
   const std::string& prefix = out->prefix();
   const nlohmann::json j = io::ranges_json(p, r);
   if (!out->write(prefix + "_control.csv", [&](std::ostream& f) { io::write_control_csv(f, p); })) return kExitFailure;
+  std::string why;
+  if (a.plot) {
+    if (auto png = io::plot_control(p, prefix + "_control.csv", prefix, why)) out->add(*png);
+    else if (!a.quiet) std::cerr << "hmt ranges: " << why << "\n";
+  }
   if (a.format == "json") {
     if (!out->write(prefix + ".json", [&](std::ostream& f) { f << j.dump(1) << "\n"; })) return kExitFailure;
     std::cout << j.dump(1) << "\n";
@@ -80,6 +86,7 @@ std::function<int()> add_ranges(CLI::App& app) {
   s->add_option("--format", args->format, "text (a table on stdout) or json (also DIR/STEM.json)")->check(CLI::IsMember({"text", "json"}));
   s->add_option("--out-dir", args->out_dir, "Folder for the outputs (created if missing)");
   s->add_flag("--quiet", args->quiet, "No table on stdout");
+  s->add_flag("--no-plot{false}", args->plot, "Do not draw the control-table diagram");
   return [args] { return run_ranges(*args); };
 }
 

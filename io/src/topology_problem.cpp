@@ -2,6 +2,7 @@
 
 #include <charconv>
 #include <cmath>
+#include <fstream>
 #include <ostream>
 
 #include <fmt/format.h>
@@ -226,6 +227,34 @@ void write_control_csv(std::ostream& out, const TopologyProblem& p, int points_p
                          k.ratio(t.pump.shaft, a, b) * p.omega_e / units::rpm, k.ratio(t.motor.shaft, a, b) * p.omega_e / units::rpm);
     }
   }
+}
+
+std::optional<std::string> plot_control(const TopologyProblem& p, const std::string& csv, const std::string& prefix, std::string& why) {
+  if (!gnuplot_found(why)) return std::nullopt;
+  const std::string png = prefix + "_control.png", script = prefix + "_control.gp";
+  std::ofstream gp(script);
+  if (!gp) {
+    why = "cannot write " + script;
+    return std::nullopt;
+  }
+  // One block of rows per range in the CSV: gnuplot's filter picks each range by name.
+  std::string settings, speeds;
+  for (std::size_t r = 0; r < p.topology.ranges.size(); ++r) {
+    const std::string n = p.topology.ranges[r].name;
+    const std::string sel = fmt::format("(strcol(1) eq \"{}\" ? column('v_kmh') : NaN)", n);
+    settings += fmt::format("{}'{}' using {}:'eps_1' with lines lw 2 title 'ε_1, {}', '{}' using {}:'eps_2' with lines lw 2 dt 2 title 'ε_2, {}'",
+                            r ? ", " : "", csv, sel, n, csv, sel, n);
+    speeds += fmt::format("{}'{}' using {}:'pump_rpm' with lines lw 2 title 'pump, {}', '{}' using {}:'motor_rpm' with lines lw 2 dt 2 title 'motor, {}'",
+                          r ? ", " : "", csv, sel, n, csv, sel, n);
+  }
+  gp << "set datafile separator ','\nset datafile columnheaders\n"
+     << "set terminal pngcairo size 1000,800 font 'sans,10'\nset grid\nset key outside right top noenhanced\n"
+     << fmt::format("set output '{}'\nset multiplot layout 2,1 title \"Control table — {}\" noenhanced\n", png, p.name)
+     << "set xlabel 'v [km/h]'\nset ylabel 'setting'\nplot " << settings << "\n"
+     << "set ylabel 'unit speed [rpm]'\nplot " << speeds << "\nunset multiplot\n";
+  gp.close();
+  if (!run_gnuplot(script, why)) return std::nullopt;
+  return png;
 }
 
 }  // namespace hmt::io

@@ -4,6 +4,7 @@
 // those of today: [pump], [motor] (size and losses), [fluid], [engine] (speed_rpm),
 // [gears] (final_drive, wheel_radius_m only). Errors are ProblemError, one line naming the
 // file and the element.
+#include <optional>
 #include <string>
 
 #include <nlohmann/json.hpp>
@@ -29,5 +30,8 @@ TopologyProblem parse_topology_problem(const std::string& text, const std::strin
 nlohmann::json ranges_json(const TopologyProblem& p, const RangeAnalysis& a);
 // The control table: per range, settings along the path against ratio and vehicle speed.
 void write_control_csv(std::ostream& out, const TopologyProblem& p, int points_per_range = 41);
+// The control table as a diagram (PREFIX_control.png): the settings and unit speeds against
+// vehicle speed, a line per range. nullopt (why) without gnuplot.
+std::optional<std::string> plot_control(const TopologyProblem& p, const std::string& csv, const std::string& prefix, std::string& why);
 
 }  // namespace hmt::io
