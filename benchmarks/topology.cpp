@@ -26,24 +26,6 @@ namespace {
 
 double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
-// The thesis OC circuit (k_p = k_mp = k_hm = 1) as a layout: carrier = engine, sun → pump, ring ↔ output.
-Topology thesis_layout(double D_1, double D_2) {
-  Topology t;
-  t.members = {"e", "s", "r", "p", "m", "out"};
-  t.input = 0;
-  t.output = 5;
-  TopoPlanetary g{"PG", 1, 0, 2, 40, 80, 3, false, 1.0};
-  const double i0 = g.i0(), g_s = 1.0 / (1.0 - i0), g_r = -1.0 / (g_s * i0);
-  t.planetaries = {g};
-  t.gears = {{"sun_pump", 1, 3, g_s, 1.0}, {"out_ring", 5, 2, g_r, 1.0}, {"out_motor", 5, 4, 1.0, 1.0}};
-  t.ranges = {{"1", {}}};
-  t.pump = {"pump", 3, -1.0, 1.0};
-  t.motor = {"motor", 4, 0.0, 1.0};
-  t.D_1 = D_1;
-  t.D_2 = D_2;
-  return t;
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -59,7 +41,8 @@ int main(int argc, char** argv) {
   }
   if (check) n = 2000;
   const double D_1 = 100 * units::cm3_per_rev, D_2 = 200 * units::cm3_per_rev, w_e = 2000 * units::rpm;
-  const Topology t = thesis_layout(D_1, D_2);
+  const OutputCoupled<double> c{1.0, 1.0, 1.0};
+  const Topology t = one_range_topology(c, D_1, D_2);
   t.validate();
   std::mt19937_64 g(3);
   std::uniform_real_distribution<double> e1(0.05, 1.0), e2(0.1, 1.0);
@@ -68,7 +51,6 @@ int main(int argc, char** argv) {
     eps_1[i] = e1(g);
     eps_2[i] = e2(g);
   }
-  const OutputCoupled<double> c{1.0, 1.0, 1.0};
   std::vector<double> ref(n), out(n);
   bool ok = true;
   std::printf("hmtkit topology benchmark: %zu operating points of the thesis output-coupled circuit\n\n", n);

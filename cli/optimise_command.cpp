@@ -206,11 +206,25 @@ int exit_code(const design::RunResult& r, bool interrupted, bool failed_after) {
                                                                    : kExitFailure;
 }
 
-// The report's head: name, description, status (and the error of a failed run).
-void print_head(const OptimiseArgs& a, const design::DesignProblem& p, const design::RunResult& r) {
+// After the record is written: an evaluation error on stderr, then the JSON on stdout
+// (--format json) or the text report's head (name, description, status; the error of a failed
+// run). Returns the exit code where the report ends, nullopt where the text report goes on.
+std::optional<int> report_head(const OptimiseArgs& a, const design::DesignProblem& p, const design::RunResult& r,
+                               const nlohmann::json& j, int code) {
+  const bool failed = r.status == design::RunStatus::evaluation_error;
+  if (failed) std::cerr << "hmt optimise: " << one_line(r.error) << "\n";
+  if (a.format == "json") {
+    std::cout << j.dump(1) << "\n";
+    return code;
+  }
+  if (a.quiet && code == 0) return 0;
   std::cout << fmt::format("hmt optimise — {}\n{}\n\n", p.name.empty() ? a.problem : p.name, p.description);
   std::cout << fmt::format("  status     {}   ({}; {})\n", design::to_string(r.status), r.solver, r.solver_status);
-  if (r.status == design::RunStatus::evaluation_error) std::cout << "  error      " << one_line(r.error) << "\n";
+  if (failed) {
+    std::cout << "  error      " << one_line(r.error) << "\n";
+    return code;
+  }
+  return std::nullopt;
 }
 
 // A design judged on a work cycle: the cycle evaluator, the same solvers, a report of the
@@ -233,7 +247,6 @@ int run_cycle_design(const OptimiseArgs& a, const io::DesignFile& file, const de
     std::cerr << "hmt optimise: " << e.what() << "\n";
     return kExitBadInput;
   }
-  const bool failed = r.status == design::RunStatus::evaluation_error;
   const bool base_ok = base.solved && base.max_violation() <= design::kFeasibilityTolerance;
   const std::vector<std::string> names = ev->figure_names();
   const auto figures = [&](const design::Evaluation& e) {
@@ -256,15 +269,8 @@ int run_cycle_design(const OptimiseArgs& a, const io::DesignFile& file, const de
   j["inputs"] = file.echo;
   const std::optional<std::string> json_path = write_optimum(a, j);
   if (!json_path) return kExitFailure;
-  if (failed) std::cerr << "hmt optimise: " << one_line(r.error) << "\n";
   const int code = exit_code(r, false, false);
-  if (a.format == "json") {
-    std::cout << j.dump(1) << "\n";
-    return code;
-  }
-  if (a.quiet && code == 0) return 0;
-  print_head(a, p, r);
-  if (failed) return code;
+  if (const std::optional<int> end = report_head(a, p, r, j, code)) return *end;
   std::cout << fmt::format("  runs       {} start{}, best from start {}; {} cycle runs + {} with gradients, {:.3f} s\n",
                            spec.starts, spec.starts > 1 ? "s" : "", r.best_start, r.evaluations, r.gradient_evaluations, r.wall_s);
   std::cout << fmt::format("  cycle      {:.1f} s at a {:.3g} s step\n\n", p.cycle->cycle.t_end, p.cycle->options.integrator.step);
@@ -410,18 +416,11 @@ int run_optimise(const OptimiseArgs& a) {
   j["inputs"] = file.echo;
   const std::optional<std::string> json_path = write_optimum(a, j);
   if (!json_path) return kExitFailure;
-  if (failed) std::cerr << "hmt optimise: " << one_line(r.error) << "\n";
   if (pareto.status == design::RunStatus::evaluation_error)
     std::cerr << "hmt optimise: Pareto front: " << one_line(pareto.error) << "\n";
   const int code = exit_code(r, pareto.status == design::RunStatus::interrupted,
                              pareto.status == design::RunStatus::evaluation_error);
-  if (a.format == "json") {
-    std::cout << j.dump(1) << "\n";
-    return code;
-  }
-  if (a.quiet && code == 0) return 0;
-  print_head(a, p, r);
-  if (failed) return code;
+  if (const std::optional<int> end = report_head(a, p, r, j, code)) return *end;
   std::cout << fmt::format("  runs       {} start{}, best from start {}; {} evaluations + {} with gradients, {:.3f} s\n\n",
                            spec.starts, spec.starts > 1 ? "s" : "", r.best_start, r.evaluations, r.gradient_evaluations, r.wall_s);
   const char* what = p.objective == design::Objective::loss ? "duty-weighted loss [kW]"

@@ -12,61 +12,17 @@
 
 using namespace hmt;
 
-namespace {
-
-// The output-coupled k-form as a layout: carrier = engine, the sun drives the pump through
-// g_s, the ring is geared to the output by g_r, the motor to the output by 1/k_hm:
-// ω_p = g_s·((1 − i0)·ω_e + i0·g_r·ω_o) = k_p·ω_e − k_mp·ω_o.
-Topology output_coupled(double k_p, double k_mp, double k_hm, double D_1, double D_2) {
-  Topology t;
-  t.members = {"e", "s", "r", "p", "m", "out"};
-  t.input = 0;
-  t.output = 5;
-  TopoPlanetary g{"PG", 1, 0, 2, 40, 80, 3, false, 1.0};
-  const double i0 = g.i0(), g_s = k_p / (1.0 - i0), g_r = -k_mp / (g_s * i0);
-  t.planetaries = {g};
-  t.gears = {{"sun_pump", 1, 3, g_s, 1.0}, {"out_ring", 5, 2, g_r, 1.0}, {"out_motor", 5, 4, 1.0 / k_hm, 1.0}};
-  t.ranges = {{"1", {}}};
-  t.pump = {"pump", 3, -1.0, 1.0};
-  t.motor = {"motor", 4, 0.0, 1.0};
-  t.D_1 = D_1;
-  t.D_2 = D_2;
-  return t;
-}
-
-// The input-coupled k-form: the pump on the engine by k_p, the planetary's carrier is the
-// output, its ring geared to the engine, its sun to the motor:
-// ω_o = (g_s·ω_m − i0·g_r·ω_e)/(1 − i0) = k_hm·ω_m + k_m·ω_e.
-Topology input_coupled(double k_p, double k_m, double k_hm, double D_1, double D_2) {
-  Topology t;
-  t.members = {"e", "p", "m", "s", "r", "out"};
-  t.input = 0;
-  t.output = 5;
-  TopoPlanetary g{"PG", 3, 5, 4, 40, 80, 3, false, 1.0};
-  const double i0 = g.i0(), g_s = k_hm * (1.0 - i0), g_r = -k_m * (1.0 - i0) / i0;
-  t.planetaries = {g};
-  t.gears = {{"pump_drive", 0, 1, k_p, 1.0}, {"motor_sun", 2, 3, g_s, 1.0}, {"engine_ring", 0, 4, g_r, 1.0}};
-  t.ranges = {{"1", {}}};
-  t.pump = {"pump", 1, -1.0, 1.0};
-  t.motor = {"motor", 2, 0.0, 1.0};
-  t.D_1 = D_1;
-  t.D_2 = D_2;
-  return t;
-}
-
-}  // namespace
-
 TEST_CASE("A one-range layout of each circuit equals the k-ratio model: speeds, torques, dp", "[topology]") {
   std::mt19937_64 g(11);
   std::uniform_real_distribution<double> k(0.4, 2.5), e1(0.05, 1.0), e2(0.1, 1.0);
   for (int trial = 0; trial < 40; ++trial) {
     const bool oc = trial % 2 == 0;
     const double k_p = k(g), k_2 = k(g), k_hm = k(g), D_1 = 100 * units::cm3_per_rev * k(g), D_2 = 150 * units::cm3_per_rev * k(g);
-    const Topology t = oc ? output_coupled(k_p, k_2, k_hm, D_1, D_2) : input_coupled(k_p, k_2, k_hm, D_1, D_2);
-    REQUIRE_NOTHROW(t.validate());
     const double w_e = 200.0, eps_1 = e1(g), eps_2 = e2(g), a = eps_1 * D_1, b = eps_2 * D_2, M_o = 800.0;
     double w_o, w_1, w_2, dp, M_e;
+    Topology t;
     const auto k_form = [&](const auto& c) {
+      t = one_range_topology(c, D_1, D_2);
       w_o = lossless_output_speed(c, w_e, a, b);
       const UnitSpeeds<double> u = unit_speeds(c, w_e, w_o);
       w_1 = u.omega_1;
@@ -76,6 +32,7 @@ TEST_CASE("A one-range layout of each circuit equals the k-ratio model: speeds, 
     };
     if (oc) k_form(OutputCoupled<double>{k_p, k_2, k_hm});
     else k_form(InputCoupled<double>{k_p, k_2, k_hm});
+    REQUIRE_NOTHROW(t.validate());
     INFO((oc ? "output" : "input") << " coupled, trial " << trial);
     const std::vector<double> w = member_speeds(t, 0, w_e, eps_1, eps_2);
     CHECK_THAT(w[std::size_t(t.output)], Catch::Matchers::WithinRel(w_o, 1e-12));

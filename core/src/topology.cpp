@@ -223,6 +223,40 @@ void Topology::validate() const {
   }
 }
 
+Topology one_range_topology(const OutputCoupled<double>& c, double D_1, double D_2) {
+  Topology t;
+  t.members = {"e", "s", "r", "p", "m", "out"};
+  t.input = 0;
+  t.output = 5;
+  const TopoPlanetary g{"PG", 1, 0, 2, 40, 80, 3, false, 1.0};
+  const double i0 = g.i0(), g_s = c.k_p / (1.0 - i0), g_r = -c.k_mp / (g_s * i0);
+  t.planetaries = {g};
+  t.gears = {{"sun_pump", 1, 3, g_s, 1.0}, {"out_ring", 5, 2, g_r, 1.0}, {"out_motor", 5, 4, 1.0 / c.k_hm, 1.0}};
+  t.ranges = {{"1", {}}};
+  t.pump = {"pump", 3, -1.0, 1.0};
+  t.motor = {"motor", 4, 0.0, 1.0};
+  t.D_1 = D_1;
+  t.D_2 = D_2;
+  return t;
+}
+
+Topology one_range_topology(const InputCoupled<double>& c, double D_1, double D_2) {
+  Topology t;
+  t.members = {"e", "p", "m", "s", "r", "out"};
+  t.input = 0;
+  t.output = 5;
+  const TopoPlanetary g{"PG", 3, 5, 4, 40, 80, 3, false, 1.0};
+  const double i0 = g.i0(), g_s = c.k_hm * (1.0 - i0), g_r = -c.k_m * (1.0 - i0) / i0;
+  t.planetaries = {g};
+  t.gears = {{"pump_drive", 0, 1, c.k_p, 1.0}, {"motor_sun", 2, 3, g_s, 1.0}, {"engine_ring", 0, 4, g_r, 1.0}};
+  t.ranges = {{"1", {}}};
+  t.pump = {"pump", 1, -1.0, 1.0};
+  t.motor = {"motor", 2, 0.0, 1.0};
+  t.D_1 = D_1;
+  t.D_2 = D_2;
+  return t;
+}
+
 RangeKinematics range_kinematics(const Topology& t, int range) {
   const int n = int(t.members.size());
   MatrixXd A = rows_of(t, range);

@@ -136,16 +136,7 @@ std::vector<Evaluation> CycleEvaluator::evaluate_batch(const double* x, int coun
   b.threads = threads;
   const std::vector<SimulationResult<double>> r = simulate_batch(machines, c_.cycle, o, b);
   std::vector<Evaluation> out;
-  for (int i = 0; i < count; ++i) {
-    // The batch keeps no Jet peaks: they are the double peaks of the lanes.
-    SimulationResult<double> ri = r[std::size_t(i)];
-    CycleTotals<double>& t = ri.totals;
-    t.peak_dp = t.dp_max;
-    t.peak_omega_1 = t.omega_1_max;
-    t.peak_omega_2 = t.omega_2_max;
-    t.peak_speed_error = t.speed_error_max;
-    out.push_back(judge(values[std::size_t(i)], ri));
-  }
+  for (int i = 0; i < count; ++i) out.push_back(judge(values[std::size_t(i)], r[std::size_t(i)]));
   return out;
 }
 

@@ -55,8 +55,8 @@ template <class V> struct CycleTotals {
   double dp_max = 0, omega_1_max = 0, omega_2_max = 0, relief_flow_max = 0;  // at step ends
   double speed_error_max = 0;  // [m/s]
   double omega_e_min = 0;
-  // The same peaks as V, taken at the step end where each double peak is (single runs:
-  // a Jet's derivative of a peak is that of its value there).
+  // The same peaks as V, taken at the step end where each double peak is (a Jet's derivative
+  // of a peak is that of its value there; for lanes, the doubles above).
   V peak_dp{}, peak_speed_error{}, peak_omega_1{}, peak_omega_2{};
 };
 
@@ -367,6 +367,13 @@ std::array<SimulationResult<lane_scalar_t<V>>, detail::lanes_of<V>> simulate_lan
       r.message = "interrupted";
     }
     CycleTotals<R>& T = r.totals;
+    if constexpr (L > 1) {
+      // A lane's peaks are doubles: the tracked maxima.
+      T.peak_dp = T.dp_max;
+      T.peak_omega_1 = T.omega_1_max;
+      T.peak_omega_2 = T.omega_2_max;
+      T.peak_speed_error = T.speed_error_max;
+    }
     T.t_end = t_stop[k];
     for (int i = 0; i < kQuadratures; ++i) T.E[i] = lane_of(q[i], k);
     T.speed_error_sq = lane_of(q[kQuadratures], k);

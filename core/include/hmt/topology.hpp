@@ -18,6 +18,8 @@
 #include <string>
 #include <vector>
 
+#include "hmt/circuit.hpp"
+
 namespace hmt {
 
 inline constexpr int kGround = -1;
@@ -66,6 +68,16 @@ struct Topology {
   void validate() const;
   int member(const std::string& name) const;  // index, or −2 when unknown ("ground" is kGround)
 };
+
+// Today's circuits as one-range layouts (members e, s, r, p, m, out; one planetary with
+// i0 = −2 and gears realising the k-ratios): speeds, Δp and lossless torques equal those of
+// circuit.hpp. The k-form's gear-path efficiencies are not carried over (the layout is lossless).
+//   output coupled: carrier = engine, the sun drives the pump by g_s, the ring is geared to
+//     the output by g_r, the motor by 1/k_hm: ω_p = g_s·((1 − i0)·ω_e + i0·g_r·ω_o) = k_p·ω_e − k_mp·ω_o;
+//   input coupled: the pump on the engine by k_p, the carrier is the output, the ring geared to
+//     the engine, the sun to the motor: ω_o = (g_s·ω_m − i0·g_r·ω_e)/(1 − i0) = k_hm·ω_m + k_m·ω_e.
+Topology one_range_topology(const OutputCoupled<double>& c, double D_1, double D_2);
+Topology one_range_topology(const InputCoupled<double>& c, double D_1, double D_2);
 
 // Member speeds of one range per unit engine speed, linear-fractional in (a, b).
 struct RangeKinematics {

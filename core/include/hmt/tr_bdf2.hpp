@@ -49,17 +49,12 @@ namespace detail {
 
 template <class V> inline constexpr int lanes_of = num::is_lanes_v<V> ? kLanes : 1;
 
-// Value of lane k of a scalar (the Jet's value part), and a value added to lane k.
-template <class V> double lane_value(const V& x, int k) {
-  if constexpr (std::is_floating_point_v<V>) return x;
-  else if constexpr (num::is_lanes_v<V>) return x[k];
-  else return x.a;
-}
-// The value part: the Jet's a, else the scalar itself.
+// The value part: the Jet's a, else the scalar itself (num::to_double(x, k): lane k of it).
 template <class V> auto value_of(const V& x) {
   if constexpr (std::is_floating_point_v<V> || num::is_lanes_v<V>) return x;
   else return x.a;
 }
+// d added to lane k of x (to the value part of a Jet).
 template <class V> void add_to_lane(V& x, int k, double d) {
   if constexpr (std::is_floating_point_v<V>) x += d;
   else if constexpr (num::is_lanes_v<V>) x.set(k, x[k] + d);
@@ -209,16 +204,16 @@ template <class System, class V> class TrBdf2 {
       for (int i = 0; i < N; ++i) yp[i] = y[i];
       std::array<double, L> delta{};
       for (int k = 0; k < L; ++k) {
-        const double yj = detail::lane_value(y[j], k);
+        const double yj = num::to_double(y[j], k);
         delta[k] = 1e-7 * (std::abs(yj) + sys_.scale(j));
         detail::add_to_lane(yp[j], k, delta[k]);
       }
       eval(t, yp.data(), fp.data(), nullptr);
       for (int k = 0; k < L; ++k) {
         // The perturbation actually applied (round-off of y + δ).
-        const double dj = detail::lane_value(yp[j], k) - detail::lane_value(y[j], k);
+        const double dj = num::to_double(yp[j], k) - num::to_double(y[j], k);
         for (int i = 0; i < N; ++i) {
-          const double J = (detail::lane_value(fp[i], k) - detail::lane_value(f0[i], k)) / dj;
+          const double J = (num::to_double(fp[i], k) - num::to_double(f0[i], k)) / dj;
           lu[k].a[i * N + j] = (i == j ? 1.0 : 0.0) - d * h * J;
         }
       }
@@ -363,8 +358,8 @@ template <class System, class V> class TrBdf2 {
     bool any_retry = false;
     for (int k = 0; k < L; ++k) {
       bool finite = true;
-      for (int i = 0; i < N; ++i) finite = finite && std::isfinite(detail::lane_value(y2[i], k));
-      for (int i = 0; i < Q; ++i) finite = finite && std::isfinite(detail::lane_value(g2[i], k));
+      for (int i = 0; i < N; ++i) finite = finite && std::isfinite(num::to_double(y2[i], k));
+      for (int i = 0; i < Q; ++i) finite = finite && std::isfinite(num::to_double(g2[i], k));
       good[k] = ok[k] && conv2[k] && finite;
       retry[k] = active[k] && !good[k];
       any_retry = any_retry || retry[k];
