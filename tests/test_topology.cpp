@@ -175,3 +175,89 @@ TEST_CASE("Power balance with mesh losses on every range and setting, circulatin
       }
   }
 }
+
+// MathWorks' four-range layout (problems/mathworks_cvt_4range_topology.toml). The expected
+// values are derived here by hand from the layout, in the source's own form: with the ring of
+// set 1 at engine speed 1 and sun 1 at s, c1 = (z1·s + 99)/(z1 + 99), sun 2/3 from set 2
+// (carrier at 1, ring at c1), ring 3 from set 3 (carrier c1), and the output per range:
+// z4·ω_r3/(z4 + 99), z4·ω_s2/(z4 + 99), c1, ω_s2. The motor turns sun 1 through
+// hs_out (motor speed = k_hs × sun speed): s = ε_1·(D_1/D_2)·(67/44)/k_hs.
+TEST_CASE("The MathWorks four-range CVT: range ratios, idle set 4, fixed ratios of both-clutches states and the shift table", "[topology][mathworks]") {
+  const io::TopologyProblem p = io::load_topology_problem(std::string(HMT_SOURCE_DIR) + "/problems/mathworks_cvt_4range_topology.toml");
+  const Topology& t = p.topology;
+  const double z1 = 39, z2 = 51, z3 = 27, z4 = 27, zr = 99, k_hs = 1.4614, D12 = 110.0 / 85.0;
+  struct Speeds { double c1, s2, r3; };
+  const auto speeds = [&](double s) {
+    const double c1 = (z1 * s + zr) / (z1 + zr), s2 = ((z2 + zr) - zr * c1) / z2, r3 = ((z3 + zr) * c1 - z3 * s2) / zr;
+    return Speeds{c1, s2, r3};
+  };
+  const auto out = [&](int range, double s) {
+    const Speeds w = speeds(s);
+    switch (range) {
+      case 0: return z4 * w.r3 / (z4 + zr);
+      case 1: return z4 * w.s2 / (z4 + zr);
+      case 2: return w.c1;
+      default: return w.s2;
+    }
+  };
+  const auto sun_of = [&](double eps_1) { return eps_1 * D12 * (67.0 / 44.0) / k_hs; };
+  // Set 4 floats in ranges 3 and 4: one of its members is idle there, none in ranges 1 and 2.
+  CHECK(t.ranges[0].idle.empty());
+  CHECK(t.ranges[1].idle.empty());
+  CHECK(t.ranges[2].idle.size() == 1);
+  CHECK(t.ranges[3].idle.size() == 1);
+  for (int r = 0; r < 4; ++r) {
+    const RangeKinematics k = range_kinematics(t, r);
+    for (double eps_1 : {-1.0, -0.7317, -0.2, 0.0, 0.35, 0.7317, 1.0}) {
+      const double a = eps_1 * t.D_1, b = t.D_2;
+      INFO("range " << r + 1 << ", eps_1 = " << eps_1);
+      CHECK_THAT(k.ratio(t.output, a, b), Catch::Matchers::WithinAbs(out(r, sun_of(eps_1)), 1e-12));
+      const std::vector<double> w = member_speeds(t, r, 1.0, eps_1, 1.0);
+      CHECK_THAT(w[std::size_t(t.member("s1"))], Catch::Matchers::WithinAbs(sun_of(eps_1), 1e-12));
+    }
+  }
+  // Both clutches of a shift engaged: a fixed ratio. 1→2 (K1 + K2 + Kb): ring 3 = sun 3, so
+  // set 3 and with it everything turns at engine speed, and the output is z4/(z4 + 99).
+  // 2→3 (K2 + Kb + K3): c1 = z4·ω_s2/(z4 + 99) with ω_s2 = ((z2 + 99) − 99·c1)/z2.
+  // 3→4 (K3 + K4): c1 = ω_s2, so set 2 is locked: everything at engine speed, ratio 1.
+  const double q = z4 / (z4 + zr);
+  const double c1_23 = q * (z2 + zr) / z2 / (1.0 + q * zr / z2);
+  const RangeAnalysis an = analyse_ranges(t);
+  REQUIRE(an.shifts.size() == 3);
+  const double expected[] = {q, c1_23, 1.0};
+  for (int s = 0; s < 3; ++s) {
+    INFO("shift " << an.shifts[std::size_t(s)].from << " → " << an.shifts[std::size_t(s)].to);
+    CHECK(an.shifts[std::size_t(s)].synchronous);
+    CHECK_THAT(an.shifts[std::size_t(s)].ratio, Catch::Matchers::WithinAbs(expected[s], 1e-12));
+    // Both ranges give that ratio at the shift's setting, and the sun speed is the hand one.
+    const double e = an.shifts[std::size_t(s)].eps_1;
+    CHECK_THAT(out(s, sun_of(e)), Catch::Matchers::WithinAbs(expected[s], 1e-12));
+    CHECK_THAT(out(s + 1, sun_of(e)), Catch::Matchers::WithinAbs(expected[s], 1e-12));
+  }
+  // The full-mechanical points (motor and sun 1 at rest): the output at s = 0.
+  for (int r = 0; r < 4; ++r) {
+    REQUIRE(an.ranges[std::size_t(r)].full_mechanical_ratios.size() == 1);
+    CHECK_THAT(an.ranges[std::size_t(r)].full_mechanical_ratios[0], Catch::Matchers::WithinAbs(out(r, 0.0), 1e-12));
+  }
+  // The same four ratios and three shift ratios appear (to their 4 digits) as the waypoints of
+  // the source's test input (sm_cvt_power_split_pg_4range_param.m): 0.105, 0.2145, 0.33175, 0.445,
+  // 0.7173, 1.0, 1.5484 — an independent check of the layout as read.
+  CHECK_THAT(an.ranges[0].full_mechanical_ratios[0], Catch::Matchers::WithinAbs(0.105, 5e-4));
+  CHECK_THAT(an.ranges[1].full_mechanical_ratios[0], Catch::Matchers::WithinAbs(0.33175, 5e-4));
+  CHECK_THAT(an.ranges[2].full_mechanical_ratios[0], Catch::Matchers::WithinAbs(0.7173, 5e-4));
+  CHECK_THAT(an.ranges[3].full_mechanical_ratios[0], Catch::Matchers::WithinAbs(1.5484, 5e-4));
+  CHECK_THAT(an.shifts[0].ratio, Catch::Matchers::WithinAbs(0.2145, 5e-4));
+  CHECK_THAT(an.shifts[1].ratio, Catch::Matchers::WithinAbs(0.445, 5e-4));
+  // The idle member carries nothing: lossy statics balance with it pinned, in every range.
+  for (int r = 0; r < 4; ++r)
+    for (double eps_1 : {-0.6, 0.3, 0.9}) {
+      const double w_e = 2200 * units::rpm, M_o = 900.0;
+      const LossyStatics ls = range_statics_lossy(t, r, w_e, eps_1, 1.0, M_o);
+      REQUIRE(ls.converged);
+      const std::vector<double> w = member_speeds(t, r, w_e, eps_1, 1.0);
+      // Mechanical balance: engine + motor − pump = output + mesh losses (units lossless here).
+      const double P_units = ls.dp * (eps_1 * t.D_1 * w[std::size_t(t.pump.shaft)]) - ls.dp * (t.D_2 * w[std::size_t(t.motor.shaft)]);
+      INFO("range " << r + 1 << ", eps_1 = " << eps_1);
+      CHECK_THAT(ls.M_e * w_e - P_units, Catch::Matchers::WithinAbs(M_o * w[std::size_t(t.output)] + ls.loss, 1e-9 * std::abs(ls.M_e * w_e)));
+    }
+}

@@ -20,12 +20,8 @@ struct MatrixXd {
   double& operator()(int i, int j) { return a[std::size_t(i) * std::size_t(c) + std::size_t(j)]; }
   double operator()(int i, int j) const { return a[std::size_t(i) * std::size_t(c) + std::size_t(j)]; }
   int rows() const { return r; }
-  void zero_row(int i) {
-    for (int j = 0; j < c; ++j) (*this)(i, j) = 0.0;
-  }
-  void set_col(int j, const std::vector<double>& v) {
-    for (int i = 0; i < r; ++i) (*this)(i, j) = v[std::size_t(i)];
-  }
+
+
   MatrixXd transpose() const {
     MatrixXd t(c, r);
     for (int i = 0; i < r; ++i)
@@ -97,37 +93,15 @@ int rank_of(MatrixXd A, double tol) {
 
 [[noreturn]] void fail(const std::string& what) { throw std::invalid_argument(what); }
 
-// The rows of a range without the flow row's coefficients (they are set by the caller):
-// planetaries, gears, engaged clutches, the engine row, then the flow row (last).
+// The rows of a range (detail::range_rows; the flow row's coefficients are set by the caller).
 MatrixXd rows_of(const Topology& t, int range) {
   const int n = int(t.members.size());
-  const TopoRange& r = t.ranges[std::size_t(range)];
-  const int m = int(t.planetaries.size() + t.gears.size() + r.engaged.size()) + 2;
-  MatrixXd A = MatrixXd::Zero(m, n);
-  int row = 0;
-  for (const TopoPlanetary& p : t.planetaries) {
-    const double i0 = p.i0();
-    A(row, p.sun) += 1.0;
-    A(row, p.ring) -= i0;
-    A(row, p.carrier) -= 1.0 - i0;
-    ++row;
-  }
-  for (const TopoGear& g : t.gears) {
-    A(row, g.to) += 1.0;
-    A(row, g.from) -= g.ratio;
-    ++row;
-  }
-  for (int c : r.engaged) {
-    const TopoClutch& k = t.clutches[std::size_t(c)];
-    A(row, k.a) += 1.0;
-    if (k.b != kGround) A(row, k.b) -= 1.0;
-    ++row;
-  }
-  A(row, t.input) = 1.0;  // the engine row; the flow row stays zero here
-  return A;
+  std::vector<double> A;
+  const int m = detail::range_rows(t, range, layout_values(t), A);
+  MatrixXd M(m, n);
+  M.a = std::move(A);
+  return M;
 }
-
-double det(const MatrixXd& A) { return eliminate(A, nullptr); }
 
 // Zero of the linear function f(σ) = f0 + (f1 − f0)·σ on [0, 1], if any (not identically zero).
 bool zero_on_segment(double f0, double f1, double& sigma) {
@@ -232,7 +206,7 @@ Topology one_range_topology(const OutputCoupled<double>& c, double D_1, double D
   const double i0 = g.i0(), g_s = c.k_p / (1.0 - i0), g_r = -c.k_mp / (g_s * i0);
   t.planetaries = {g};
   t.gears = {{"sun_pump", 1, 3, g_s, 1.0}, {"out_ring", 5, 2, g_r, 1.0}, {"out_motor", 5, 4, 1.0 / c.k_hm, 1.0}};
-  t.ranges = {{"1", {}}};
+  t.ranges = {{"1", {}, {}}};
   t.pump = {"pump", 3, -1.0, 1.0};
   t.motor = {"motor", 4, 0.0, 1.0};
   t.D_1 = D_1;
@@ -249,7 +223,7 @@ Topology one_range_topology(const InputCoupled<double>& c, double D_1, double D_
   const double i0 = g.i0(), g_s = c.k_hm * (1.0 - i0), g_r = -c.k_m * (1.0 - i0) / i0;
   t.planetaries = {g};
   t.gears = {{"pump_drive", 0, 1, c.k_p, 1.0}, {"motor_sun", 2, 3, g_s, 1.0}, {"engine_ring", 0, 4, g_r, 1.0}};
-  t.ranges = {{"1", {}}};
+  t.ranges = {{"1", {}, {}}};
   t.pump = {"pump", 1, -1.0, 1.0};
   t.motor = {"motor", 2, 0.0, 1.0};
   t.D_1 = D_1;
@@ -257,33 +231,59 @@ Topology one_range_topology(const InputCoupled<double>& c, double D_1, double D_
   return t;
 }
 
+LayoutValues<double> layout_values(const Topology& t) {
+  LayoutValues<double> v;
+  for (const TopoPlanetary& p : t.planetaries) v.i0.push_back(p.i0());
+  for (const TopoGear& g : t.gears) v.ratio.push_back(g.ratio);
+  v.D_1 = t.D_1;
+  v.D_2 = t.D_2;
+  return v;
+}
+
 RangeKinematics range_kinematics(const Topology& t, int range) {
   const int n = int(t.members.size());
-  MatrixXd A = rows_of(t, range);
-  if (A.rows() != n) fail("topology.range '" + t.ranges[std::size_t(range)].name + "': " + std::to_string(A.rows()) +
-                          " equations for " + std::to_string(n) + " members");
-  const int f = n - 1;  // the flow row
-  std::vector<double> rhs(std::size_t(n), 0.0);
-  rhs[std::size_t(f - 1)] = 1.0;  // the engine row, per unit engine speed
-  // det A(a, b) = a·det(A_p) − b·det(A_m): the flow row a·e_p − b·e_m.
-  MatrixXd Ap = A, Am = A;
-  Ap.zero_row(f);
-  Ap(f, t.pump.shaft) += 1.0;
-  Am.zero_row(f);
-  Am(f, t.motor.shaft) += 1.0;
-  RangeKinematics k;
-  k.den_a = det(Ap);
-  k.den_b = -det(Am);
-  k.num_a.resize(std::size_t(n));
-  k.num_b.resize(std::size_t(n));
-  for (int j = 0; j < n; ++j) {
-    MatrixXd Pj = Ap, Mj = Am;
-    Pj.set_col(j, rhs);
-    Mj.set_col(j, rhs);
-    k.num_a[std::size_t(j)] = det(Pj);
-    k.num_b[std::size_t(j)] = -det(Mj);
+  const int m = int(rows_of(t, range).rows());
+  if (m != n) fail("topology.range '" + t.ranges[std::size_t(range)].name + "': " + std::to_string(m) + " equations for " +
+                   std::to_string(n) + " members");
+  return range_coefficients(t, range, layout_values(t));
+}
+
+void find_idle_members(Topology& t) {
+  const int n = int(t.members.size());
+  const std::vector<int> ports = {t.input, t.output, t.pump.shaft, t.motor.shaft};
+  for (int k : ports)
+    if (k < 0 || k >= n) return;  // validate() reports it
+  for (std::size_t r = 0; r < t.ranges.size(); ++r) {
+    t.ranges[r].idle.clear();
+    // The mechanical rows (no engine or flow row), and the same with the ports held.
+    const auto mechanical = [&] {
+      const MatrixXd A = rows_of(t, int(r));
+      MatrixXd C(A.rows() - 2, n);
+      for (int i = 0; i < C.rows(); ++i)
+        for (int j = 0; j < n; ++j) C(i, j) = A(i, j);
+      return C;
+    };
+    const auto with_rows = [&](const MatrixXd& C, const std::vector<int>& pins) {
+      MatrixXd D(C.rows() + int(pins.size()), n);
+      for (int i = 0; i < C.rows(); ++i)
+        for (int j = 0; j < n; ++j) D(i, j) = C(i, j);
+      for (std::size_t i = 0; i < pins.size(); ++i) D(C.rows() + int(i), pins[i]) = 1.0;
+      return D;
+    };
+    for (int k = 0; k < n; ++k) {
+      if (std::find(ports.begin(), ports.end(), k) != ports.end()) continue;
+      const MatrixXd C = mechanical();
+      const int rank = rank_of(C, 1e-10);
+      if (n - rank <= 2) break;
+      // Pinning k must remove a freedom without touching the ports: ω_k is free with the
+      // rows alone, and still free with the port speeds held (so the ports do not see it).
+      std::vector<int> with_ports = ports;
+      const int rank_ports = rank_of(with_rows(C, ports), 1e-10);
+      with_ports.push_back(k);
+      if (rank_of(with_rows(C, {k}), 1e-10) == rank + 1 && rank_of(with_rows(C, with_ports), 1e-10) == rank_ports + 1)
+        t.ranges[r].idle.push_back(k);
+    }
   }
-  return k;
 }
 
 std::vector<double> member_speeds(const Topology& t, int range, double omega_e, double eps_1, double eps_2) {

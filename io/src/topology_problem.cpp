@@ -167,6 +167,7 @@ TopologyProblem parse_topology_problem(const std::string& text, const std::strin
   t.D_1 = p.pump.displacement;
   t.D_2 = p.motor.displacement;
   try {
+    find_idle_members(t);
     t.validate();
   } catch (const std::invalid_argument& e) {
     throw ProblemError(fmt::format("{}: {}", one_line(path), one_line(e.what())));

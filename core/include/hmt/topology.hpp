@@ -15,6 +15,8 @@
 //
 // Torques: the same matrix transposed, Aᵀ·μ + τ_ext = 0 (virtual work): the multiplier of the
 // engine row is the engine torque, that of the flow row −Δp (statics(), lossless).
+#include <algorithm>
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -45,6 +47,10 @@ struct TopoClutch {
 struct TopoRange {
   std::string name;
   std::vector<int> engaged;  // clutch indices
+  // Members that float without load in this range (found by find_idle_members): a planetary
+  // of which only one member is held, such as a range set whose clutches are all open. Their
+  // speed is pinned to zero in the solve; they carry no torque, so nothing else changes.
+  std::vector<int> idle;
 };
 struct TopoUnit {
   std::string name;
@@ -69,6 +75,12 @@ struct Topology {
   int member(const std::string& name) const;  // index, or −2 when unknown ("ground" is kGround)
 };
 
+// Fills each range's idle members: a member is idle when the range's rows leave it free
+// while pinning it changes none of the speeds of the engine, output and unit shafts (it lies
+// in a part of the layout that carries no torque). Call before validate(), which then counts
+// the degrees of freedom with them pinned.
+void find_idle_members(Topology& t);
+
 // Today's circuits as one-range layouts (members e, s, r, p, m, out; one planetary with
 // i0 = −2 and gears realising the k-ratios): speeds, Δp and lossless torques equal those of
 // circuit.hpp. The k-form's gear-path efficiencies are not carried over (the layout is lossless).
@@ -79,14 +91,31 @@ struct Topology {
 Topology one_range_topology(const OutputCoupled<double>& c, double D_1, double D_2);
 Topology one_range_topology(const InputCoupled<double>& c, double D_1, double D_2);
 
-// Member speeds of one range per unit engine speed, linear-fractional in (a, b).
-struct RangeKinematics {
-  std::vector<double> num_a, num_b;  // per member
-  double den_a = 0, den_b = 0;
-  double ratio(int member, double a, double b) const {
-    return (num_a[std::size_t(member)] * a + num_b[std::size_t(member)] * b) / (den_a * a + den_b * b) + 0.0;  // no −0
+// ---- kinematics, scalar-generic (double, ceres::Jet) ----
+// The values of a layout that design varies: the stationary ratio i0 of each planetary, the
+// ratio of each gear, the displacements [m³/rad]. layout_values(t) gives the file's.
+template <class T> struct LayoutValues {
+  std::vector<T> i0, ratio;
+  T D_1, D_2;
+};
+LayoutValues<double> layout_values(const Topology& t);
+
+// Member speeds of one range per unit engine speed, linear-fractional in (a, b) = (ε_1·D_1, ε_2·D_2).
+template <class T> struct RangeCoefficients {
+  std::vector<T> num_a, num_b;  // per member
+  T den_a = T(0.0), den_b = T(0.0);
+  T ratio(int member, const T& a, const T& b) const {
+    const std::size_t k = std::size_t(member);
+    return T((num_a[k] * a + num_b[k] * b) / (den_a * a + den_b * b)) + 0.0;  // + 0.0: no −0
   }
 };
+using RangeKinematics = RangeCoefficients<double>;
+
+// The coefficients from two factorisations of the range's matrix, at (a, b) = (1, φ_1) and
+// (1, φ_2): det A is D_a·a + D_b·b and the solutions are N/det there, which is linear in
+// (a, b), so both pairs follow (no Cramer's rule: O(n³), not O(n⁴)). Coefficients below
+// 1e-12 of their vector's scale are structural zeros and set to 0.
+template <class T> RangeCoefficients<T> range_coefficients(const Topology& t, int range, const LayoutValues<T>& v);
 RangeKinematics range_kinematics(const Topology& t, int range);
 
 // The member speeds [rad/s] of a range at engine speed ω_e and settings ε_1, ε_2 (a direct solve).
@@ -142,5 +171,125 @@ struct RangeAnalysis {
   std::vector<ShiftPoint> shifts;
 };
 RangeAnalysis analyse_ranges(const Topology& t);
+
+// ---- implementation of the templates ----
+namespace detail {
+
+// The rows of a range, m×n row-major (n members), the flow row (last) left zero:
+// planetaries, gears, engaged clutches, idle pins, the engine row, the flow row. Returns m;
+// a regular range has m = n (validate() reports the others).
+template <class T> int range_rows(const Topology& t, int range, const LayoutValues<T>& v, std::vector<T>& A) {
+  const int n = int(t.members.size());
+  const TopoRange& r = t.ranges[std::size_t(range)];
+  const int m = int(t.planetaries.size() + t.gears.size() + r.engaged.size() + r.idle.size()) + 2;
+  A.assign(std::size_t(m) * std::size_t(n), T(0.0));
+  const auto at = [&](int i, int j) -> T& { return A[std::size_t(i) * std::size_t(n) + std::size_t(j)]; };
+  int row = 0;
+  for (std::size_t k = 0; k < t.planetaries.size(); ++k) {  // ω_s − i0·ω_r − (1 − i0)·ω_c = 0
+    const TopoPlanetary& p = t.planetaries[k];
+    at(row, p.sun) += 1.0;
+    at(row, p.ring) -= v.i0[k];
+    at(row, p.carrier) -= T(1.0 - v.i0[k]);
+    ++row;
+  }
+  for (std::size_t k = 0; k < t.gears.size(); ++k) {  // ω_to − k·ω_from = 0
+    at(row, t.gears[k].to) += 1.0;
+    at(row, t.gears[k].from) -= v.ratio[k];
+    ++row;
+  }
+  for (int c : r.engaged) {
+    const TopoClutch& k = t.clutches[std::size_t(c)];
+    at(row, k.a) += 1.0;
+    if (k.b != kGround) at(row, k.b) -= 1.0;
+    ++row;
+  }
+  for (int i : r.idle) at(row++, i) = T(1.0);
+  at(row, t.input) = T(1.0);
+  return m;
+}
+
+// Gaussian elimination with partial pivoting (by value) of the n×n matrix A (destroyed):
+// the determinant, and b overwritten with the solution of A·x = b unless singular.
+template <class T> T lu_solve(std::vector<T>& A, int n, std::vector<T>& b) {
+  const auto at = [&](int i, int j) -> T& { return A[std::size_t(i) * std::size_t(n) + std::size_t(j)]; };
+  T det(1.0);
+  for (int k = 0; k < n; ++k) {
+    int p = k;
+    for (int i = k + 1; i < n; ++i)
+      if (std::abs(num::to_double(at(i, k))) > std::abs(num::to_double(at(p, k)))) p = i;
+    if (num::to_double(at(p, k)) == 0.0) return T(0.0);
+    if (p != k) {
+      for (int j = 0; j < n; ++j) std::swap(at(k, j), at(p, j));
+      std::swap(b[std::size_t(k)], b[std::size_t(p)]);
+      det = -det;
+    }
+    det *= at(k, k);
+    for (int i = k + 1; i < n; ++i) {
+      if (num::to_double(at(i, k)) == 0.0) continue;
+      const T l = at(i, k) / at(k, k);
+      for (int j = k; j < n; ++j) at(i, j) -= l * at(k, j);
+      b[std::size_t(i)] -= l * b[std::size_t(k)];
+    }
+  }
+  for (int i = n - 1; i >= 0; --i) {
+    T s = b[std::size_t(i)];
+    for (int j = i + 1; j < n; ++j) s -= at(i, j) * b[std::size_t(j)];
+    b[std::size_t(i)] = s / at(i, i);
+  }
+  return det;
+}
+
+template <class T> void clean_zeros(std::vector<T*> x) {
+  double scale = 0.0;
+  for (T* p : x) scale = std::max(scale, std::abs(num::to_double(*p)));
+  for (T* p : x)
+    if (std::abs(num::to_double(*p)) <= 1e-12 * scale) *p = T(0.0);
+}
+
+}  // namespace detail
+
+template <class T> RangeCoefficients<T> range_coefficients(const Topology& t, int range, const LayoutValues<T>& v) {
+  const int n = int(t.members.size());
+  RangeCoefficients<T> k;
+  k.num_a.assign(std::size_t(n), T(0.0));
+  k.num_b.assign(std::size_t(n), T(0.0));
+  std::vector<T> A;
+  if (detail::range_rows(t, range, v, A) != n) return k;
+  // Test points b/a = φ: two at which the matrix is regular (det A is linear in (a, b), so
+  // at most one φ is singular unless det A ≡ 0).
+  static constexpr double phis[] = {0.6180339887498949, -1.4142135623730951, 2.718281828459045};
+  T det[2];
+  std::vector<T> x[2];
+  double phi[2];
+  int found = 0;
+  for (double f : phis) {
+    if (found == 2) break;
+    std::vector<T> M = A, rhs(std::size_t(n), T(0.0));
+    M[std::size_t(n - 1) * std::size_t(n) + std::size_t(t.pump.shaft)] += 1.0;
+    M[std::size_t(n - 1) * std::size_t(n) + std::size_t(t.motor.shaft)] -= f;
+    rhs[std::size_t(n - 2)] = T(1.0);
+    const T d = detail::lu_solve(M, n, rhs);
+    if (num::to_double(d) == 0.0) continue;
+    det[found] = d;
+    x[found] = rhs;
+    phi[found] = f;
+    ++found;
+  }
+  if (found < 2) return k;  // det A ≡ 0: the units do not set this range's speeds
+  const double dphi = phi[0] - phi[1];
+  k.den_b = T((det[0] - det[1]) / dphi);
+  k.den_a = T(det[0] - phi[0] * k.den_b);
+  detail::clean_zeros<T>({&k.den_a, &k.den_b});
+  std::vector<T*> nums;
+  for (std::size_t j = 0; j < std::size_t(n); ++j) {
+    const T n0 = det[0] * x[0][j], n1 = det[1] * x[1][j];
+    k.num_b[j] = T((n0 - n1) / dphi);
+    k.num_a[j] = T(n0 - phi[0] * k.num_b[j]);
+    nums.push_back(&k.num_a[j]);
+    nums.push_back(&k.num_b[j]);
+  }
+  detail::clean_zeros<T>(nums);
+  return k;
+}
 
 }  // namespace hmt
