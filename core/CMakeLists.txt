@@ -10,7 +10,8 @@ add_library(hmt_core
   src/dynamics.cpp
   src/simulation.cpp
   src/cycle_batch.cpp
-  src/topology.cpp)
+  src/topology.cpp
+  src/range_circuit.cpp)
 target_include_directories(hmt_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(hmt_core PUBLIC Eigen3::Eigen Threads::Threads PRIVATE hmt_options fmt::fmt)
 target_compile_features(hmt_core PUBLIC cxx_std_20)

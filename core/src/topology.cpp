@@ -205,7 +205,7 @@ Topology one_range_topology(const OutputCoupled<double>& c, double D_1, double D
   const TopoPlanetary g{"PG", 1, 0, 2, 40, 80, 3, false, 1.0};
   const double i0 = g.i0(), g_s = c.k_p / (1.0 - i0), g_r = -c.k_mp / (g_s * i0);
   t.planetaries = {g};
-  t.gears = {{"sun_pump", 1, 3, g_s, 1.0}, {"out_ring", 5, 2, g_r, 1.0}, {"out_motor", 5, 4, 1.0 / c.k_hm, 1.0}};
+  t.gears = {{"sun_pump", 1, 3, g_s, c.eta.eta_1}, {"out_ring", 5, 2, g_r, c.eta.eta_mech}, {"out_motor", 5, 4, 1.0 / c.k_hm, c.eta.eta_2}};
   t.ranges = {{"1", {}, {}}};
   t.pump = {"pump", 3, -1.0, 1.0};
   t.motor = {"motor", 4, 0.0, 1.0};
@@ -222,7 +222,7 @@ Topology one_range_topology(const InputCoupled<double>& c, double D_1, double D_
   const TopoPlanetary g{"PG", 3, 5, 4, 40, 80, 3, false, 1.0};
   const double i0 = g.i0(), g_s = c.k_hm * (1.0 - i0), g_r = -c.k_m * (1.0 - i0) / i0;
   t.planetaries = {g};
-  t.gears = {{"pump_drive", 0, 1, c.k_p, 1.0}, {"motor_sun", 2, 3, g_s, 1.0}, {"engine_ring", 0, 4, g_r, 1.0}};
+  t.gears = {{"pump_drive", 0, 1, c.k_p, c.eta.eta_1}, {"motor_sun", 2, 3, g_s, c.eta.eta_2}, {"engine_ring", 0, 4, g_r, c.eta.eta_mech}};
   t.ranges = {{"1", {}, {}}};
   t.pump = {"pump", 1, -1.0, 1.0};
   t.motor = {"motor", 2, 0.0, 1.0};

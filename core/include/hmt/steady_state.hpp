@@ -382,24 +382,33 @@ template <class P> struct Transmission {
   Limits<P> limits{};
 };
 
-// Calls f(kernel) with the kernel for this transmission's concrete circuit and
-// loss-model types (one dispatch per call, none per point).
-template <class P, class F> decltype(auto) with_kernel(const Transmission<P>& t, const SolverOptions& o, F&& f) {
+// Calls f(kernel) with the kernel of a circuit and the two units' bound loss models (one
+// dispatch per call, none per point). Any circuit type with the functions of circuit.hpp.
+template <class Circuit, class P, class F>
+decltype(auto) with_circuit_kernel(const Circuit& circuit, const HydrostaticUnit<P>& unit_1, const HydrostaticUnit<P>& unit_2,
+                                   const Fluid<P>& fluid, const Limits<P>& limits, const SolverOptions& o, F&& f) {
   return std::visit(
-      [&](const auto& circuit, const auto& m1, const auto& m2) -> decltype(auto) {
-        auto b1 = bind(m1, t.unit_1.displacement, t.fluid);
-        auto b2 = bind(m2, t.unit_2.displacement, t.fluid);
+      [&](const auto& m1, const auto& m2) -> decltype(auto) {
+        auto b1 = bind(m1, unit_1.displacement, fluid);
+        auto b2 = bind(m2, unit_2.displacement, fluid);
         if (o.schedule_rounding != 0.0 || o.sign_smoothing.omega != 0.0 || o.sign_smoothing.dp != 0.0) {
           smooth_bound(b1, o.schedule_rounding, o.sign_smoothing.omega, o.sign_smoothing.dp);
           smooth_bound(b2, o.schedule_rounding, o.sign_smoothing.omega, o.sign_smoothing.dp);
         }
-        using K = SteadyStateKernel<std::decay_t<decltype(circuit)>, std::decay_t<decltype(b1)>,
-                                    std::decay_t<decltype(b2)>, P>;
-        const K k{circuit, b1, b2, t.unit_1.displacement, t.unit_2.displacement,
-                  t.unit_1.max_speed, t.unit_2.max_speed, t.limits, o};
+        using K = SteadyStateKernel<Circuit, std::decay_t<decltype(b1)>, std::decay_t<decltype(b2)>, P>;
+        const K k{circuit, b1, b2, unit_1.displacement, unit_2.displacement, unit_1.max_speed, unit_2.max_speed, limits, o};
         return f(k);
       },
-      t.circuit, t.unit_1.loss_model, t.unit_2.loss_model);
+      unit_1.loss_model, unit_2.loss_model);
+}
+
+// The same for a transmission's concrete circuit.
+template <class P, class F> decltype(auto) with_kernel(const Transmission<P>& t, const SolverOptions& o, F&& f) {
+  return std::visit(
+      [&](const auto& circuit) -> decltype(auto) {
+        return with_circuit_kernel(circuit, t.unit_1, t.unit_2, t.fluid, t.limits, o, std::forward<F>(f));
+      },
+      t.circuit);
 }
 
 // Scalar solves (any scalar T: double, ceres::Jet).

@@ -83,7 +83,8 @@ void find_idle_members(Topology& t);
 
 // Today's circuits as one-range layouts (members e, s, r, p, m, out; one planetary with
 // i0 = −2 and gears realising the k-ratios): speeds, Δp and lossless torques equal those of
-// circuit.hpp. The k-form's gear-path efficiencies are not carried over (the layout is lossless).
+// circuit.hpp. The k-form's gear-path efficiencies go to the gears of their paths (η_1 to the
+// pump's gear, η_2 to the motor's, η_mech to the ring's), so that losses are equal too.
 //   output coupled: carrier = engine, the sun drives the pump by g_s, the ring is geared to
 //     the output by g_r, the motor by 1/k_hm: ω_p = g_s·((1 − i0)·ω_e + i0·g_r·ω_o) = k_p·ω_e − k_mp·ω_o;
 //   input coupled: the pump on the engine by k_p, the carrier is the output, the ring geared to
