@@ -5,6 +5,7 @@ add_library(hmt_io
   src/topology_problem.cpp
   src/problem.cpp
   src/steady_run.cpp
+  src/topology_steady.cpp
   src/design_problem.cpp
   src/gnuplot.cpp
   src/csv_rows.cpp

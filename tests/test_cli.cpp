@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <regex>
 #include <sstream>
 
@@ -925,4 +926,57 @@ TEST_CASE("hmt ranges --format json: ranges and shifts with the contract fields;
   CHECK(e.code == 2);
   CHECK(e.out.find("range 'road'") != std::string::npos);
   CHECK(std::count(e.out.begin(), e.out.end(), '\n') == 1);
+}
+
+TEST_CASE("hmt steady on a [topology]: ranges by schedule and by best efficiency, power balance at every point", "[cli][topology]") {
+  const fs::path out = temp_dir() / "topo_steady";
+  const std::string src = read(fs::path(HMT_SOURCE_DIR) / "problems" / "mathworks_cvt_4range_topology.toml");
+  std::string best = src;
+  best.replace(best.find("range_choice = \"schedule\""), 25, "range_choice = \"best_efficiency\"");
+  std::map<std::string, nlohmann::json> runs;
+  for (const auto& [name, text] : {std::pair<std::string, std::string>{"sched", src}, {"best", best}}) {
+    const Run r = hmt("steady " + write("topo_" + name + ".toml", text).string() + " --format json --no-plot --out-dir " + out.string());
+    INFO(r.out.substr(0, 3000));
+    REQUIRE(r.code == 0);
+    runs[name] = nlohmann::json::parse(read(out / ("topo_" + name + ".json")));
+    CHECK(read(out / ("topo_" + name + ".csv")).find(",range\n") != std::string::npos);
+  }
+  const auto& s = runs["sched"]["points"];
+  const auto& b = runs["best"]["points"];
+  REQUIRE(s.size() == 60);
+  REQUIRE(b.size() == 60);
+  CHECK(runs["sched"]["circuit"] == "topology");
+  int last = 0, ok = 0, better = 0;
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    if (s[i]["status"] != "ok") continue;
+    ++ok;
+    const double P_in = s[i]["P_in"], P_out = s[i]["P_out"], P_loss = s[i]["P_loss"];
+    CHECK(std::abs(P_in - P_out - P_loss) <= 1e-9 * std::abs(P_in));
+    // The schedule goes up through the ranges in shift order as the speed rises.
+    const int r = std::stoi(s[i]["range"].get<std::string>());
+    CHECK(r >= last);
+    last = r;
+    if (b[i]["status"] == "ok") {
+      CHECK(b[i]["eta"].get<double>() >= s[i]["eta"].get<double>() - 1e-12);
+      better += b[i]["eta"].get<double>() > s[i]["eta"].get<double>() + 1e-6;
+    }
+  }
+  CHECK(ok >= 55);
+  CHECK(last == 4);
+  CHECK(better > 0);  // where ranges overlap, another range is sometimes more efficient
+  // A file that asks for synchronous shifts and has one that is not exits 2 naming it: with a
+  // 5:1 motor gear the shift points fall outside the pump's travel.
+  std::string bad = src;
+  bad.replace(bad.find("ratio = 1.4614"), 14, "ratio = 5.0");
+  bad.replace(bad.find("range = ["), 9, "shifts = \"synchronous\"\nrange = [");
+  const Run e = hmt("ranges " + write("topo_unsync.toml", bad).string() + " --out-dir " + out.string());
+  CHECK(e.code == 2);
+  CHECK(e.out.find("shift 1 → 2 (clutch K2) is not synchronous") != std::string::npos);
+  CHECK(std::count(e.out.begin(), e.out.end(), '\n') == 1);
+  // A [topology] with a schedule sweep is refused, naming the key.
+  std::string sched = src;
+  sched.replace(sched.find("mode = \"speed\""), 14, "mode = \"schedule\"");
+  const Run m = hmt("steady " + write("topo_mode.toml", sched).string() + " --out-dir " + out.string());
+  CHECK(m.code == 2);
+  CHECK(m.out.find("mode") != std::string::npos);
 }

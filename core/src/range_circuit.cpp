@@ -1,6 +1,7 @@
 #include "hmt/range_circuit.hpp"
 
 #include <cmath>
+#include <limits>
 
 namespace hmt {
 namespace {
@@ -161,6 +162,39 @@ int range_pattern(const RangeTable& t, double M_1, double M_2, double w_e, doubl
     bits = next;
   }
   return int(bits);
+}
+
+RangeSet range_set(const Topology& t) {
+  RangeSet s;
+  s.pump = t.pump;
+  s.motor = t.motor;
+  const RangeAnalysis a = analyse_ranges(t);
+  for (std::size_t r = 0; r < t.ranges.size(); ++r) {
+    s.names.push_back(t.ranges[r].name);
+    s.circuits.push_back(range_circuit(t, int(r)));
+    s.ratio_min.push_back(a.ranges[r].ratio_min);
+    s.ratio_max.push_back(a.ranges[r].ratio_max);
+  }
+  for (std::size_t r = 0; r + 1 < t.ranges.size(); ++r) {
+    double b = s.ratio_max[r];
+    for (const ShiftPoint& sp : a.shifts)
+      if (sp.from == t.ranges[r].name && sp.synchronous && std::abs(sp.ratio) > 1e-12) b = sp.ratio;
+    s.boundary.push_back(b);
+  }
+  s.boundary.push_back(std::numeric_limits<double>::infinity());
+  return s;
+}
+
+int scheduled_range(const RangeSet& s, double ratio) {
+  for (std::size_t r = 0; r < s.boundary.size(); ++r)
+    if (ratio <= s.boundary[r]) return int(r);
+  return int(s.boundary.size()) - 1;
+}
+
+bool within_travel(const RangeSet& s, double eps_1, double eps_2) {
+  constexpr double tol = 1e-9;
+  return eps_1 >= s.pump.eps_min - tol && eps_1 <= s.pump.eps_max + tol && eps_2 >= s.motor.eps_min - tol &&
+         eps_2 <= s.motor.eps_max + tol;
 }
 
 std::vector<double> range_element_losses(const RangeCircuit<double>& c, double M_1, double M_2, double w_e, double w_o) {

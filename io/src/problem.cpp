@@ -10,6 +10,7 @@
 
 #include "hmt/input_file.hpp"
 #include "hmt/io/toml_reader.hpp"
+#include "hmt/io/topology_problem.hpp"
 #include "hmt/options.hpp"
 #include "hmt/size_scaling.hpp"
 #include "hmt/units.hpp"
@@ -162,7 +163,10 @@ std::optional<double> schedule_top_speed(const Circuit<double>& c, double omega_
 
 Sweep read_sweep(TableReader r, const SteadyProblem& p) {
   Sweep s;
-  const std::string mode = r.choice("mode", {"schedule", "speed"});
+  const std::string mode = r.choice("mode", {"schedule", "speed"},
+                                    p.topology ? std::optional<std::string>("speed") : std::nullopt);
+  if (p.topology && mode != "speed")
+    r.fail("mode", "a [topology] is swept by vehicle speed (mode = \"speed\"); each point's range is chosen by range_choice");
   s.mode = mode == "schedule" ? SweepMode::schedule : SweepMode::speed;
   const long long points = r.integer("points", 101);
   if (points < 2 || points > 10'000'000) r.fail("points", "must be between 2 and 10000000");
@@ -195,7 +199,7 @@ Sweep read_sweep(TableReader r, const SteadyProblem& p) {
     s.v_start = r.number("v_kmh_start") * units::kmh;
     s.v_end = r.number("v_kmh_end") * units::kmh;
     if (s.v_start == s.v_end) r.fail("v_kmh_end", "equals v_kmh_start: the sweep covers no range");
-    if (auto top = schedule_top_speed(p.transmission.circuit, p.engine.speed)) {
+    if (auto top = p.topology ? std::nullopt : schedule_top_speed(p.transmission.circuit, p.engine.speed)) {
       const double v_top = *top * p.vehicle.wheel_radius / p.vehicle.final_drive;
       for (const char* k : speed_keys) {
         const double v = std::abs(r.number(k) * units::kmh);
@@ -208,16 +212,29 @@ Sweep read_sweep(TableReader r, const SteadyProblem& p) {
   return s;
 }
 
+RangeChoice read_range_choice(TableReader& r, const SteadyProblem& p) {
+  if (!p.topology) {
+    if (r.has("range_choice")) r.fail("range_choice", "only a [topology] has ranges to choose");
+    return RangeChoice::schedule;
+  }
+  return r.choice("range_choice", {"schedule", "best_efficiency"}, "schedule") == "schedule" ? RangeChoice::schedule
+                                                                                          : RangeChoice::best_efficiency;
+}
+
 }  // namespace
 
 HydrostaticUnit<double> read_unit_table(TableReader r) { return read_unit(std::move(r)); }
 
 void read_machine(TableReader& top, SteadyProblem& p, bool dynamic_engine) {
-  const std::string circuit = top.choice("circuit", {"input_coupled", "output_coupled"});
-
+  const bool layout = top.has("topology");
+  if (layout && top.has("circuit")) top.fail("circuit", "a [topology] gives the layout: drop circuit");
+  if (layout && dynamic_engine)
+    top.fail("topology", "work-cycle problems take circuit = \"input_coupled\" or \"output_coupled\"; a [topology] runs in hmt steady, "
+                         "hmt optimise and hmt ranges");
   {
+    const std::string circuit = layout ? "" : top.choice("circuit", {"input_coupled", "output_coupled"});
     TableReader g = top.table("gears");
-    p.transmission.circuit = read_circuit(circuit, g);
+    if (!layout) p.transmission.circuit = read_circuit(circuit, g);
     p.vehicle.final_drive = g.positive("final_drive");
     p.vehicle.wheel_radius = g.positive("wheel_radius_m");
     g.done();
@@ -243,6 +260,7 @@ void read_machine(TableReader& top, SteadyProblem& p, bool dynamic_engine) {
     if (auto dp = l.optional_positive("dp_max_bar")) p.transmission.limits.dp_max = *dp * units::bar;
     l.done();
   }
+  if (layout) p.topology = read_topology(top.table("topology"), p.transmission.unit_1.displacement, p.transmission.unit_2.displacement);
 }
 
 SteadyProblem parse_steady_problem(const std::string& text, const std::string& path) {
@@ -253,8 +271,13 @@ SteadyProblem parse_steady_problem(const std::string& text, const std::string& p
   TableReader top(doc, path, "");
   p.name = top.optional_string("name").value_or("");
   p.description = top.optional_string("description").value_or("");
+  (void)top.optional_string("source");  // provenance, echoed with the inputs
   read_machine(top, p);
-  p.sweep = read_sweep(top.table("sweep"), p);
+  {
+    TableReader sw = top.table("sweep");
+    p.range_choice = read_range_choice(sw, p);
+    p.sweep = read_sweep(std::move(sw), p);
+  }
   // With a given tractive duty the engine's power is the limit the points must respect.
   if (p.sweep.load != SweepLoad::engine) p.transmission.limits.power_in_max = p.engine.power_at_speed();
   top.done();

@@ -14,6 +14,7 @@
 
 #include <fmt/format.h>
 
+#include "hmt/io/topology_steady.hpp"
 #include "hmt/units.hpp"
 
 namespace hmt::io {
@@ -48,9 +49,21 @@ template <class F> void for_each_column(const SteadyRun& r, Eigen::Index i, F&& 
         }
       },
       t);
+  if (!r.range.empty()) f("range", std::optional<double>{}, r.range[std::size_t(i)].c_str());
 }
 
 std::string circuit_line(const SteadyProblem& p) {
+  if (p.topology) {
+    const Topology& t = *p.topology;
+    std::string r;
+    for (const TopoRange& g : t.ranges) {
+      std::string eng;
+      for (int c : g.engaged) eng += (eng.empty() ? "" : "+") + t.clutches[std::size_t(c)].name;
+      r += fmt::format("{}{} ({})", r.empty() ? "" : ", ", g.name, eng.empty() ? "no clutch" : eng);
+    }
+    return fmt::format("topology: {} members, {} planetaries, {} gears; ranges {}; range by {}", t.members.size(), t.planetaries.size(),
+                       t.gears.size(), r, p.range_choice == RangeChoice::schedule ? "the shift schedule" : "best efficiency");
+  }
   return std::visit(
       [&](const auto& c) {
         using C = std::decay_t<decltype(c)>;
@@ -140,6 +153,7 @@ Eigen::Index evaluate_chunks(const Transmission<double>& t, const Batch& in, Poi
 
 SteadyRun run_steady(const SteadyProblem& p, const BatchOptions& o,
                      const std::function<void(Eigen::Index, Eigen::Index)>& progress) {
+  if (p.topology) return run_topology_steady(p, o, progress);
   const Sweep& s = p.sweep;
   const Eigen::Index n = s.points;
   SteadyRun run;
@@ -216,8 +230,16 @@ Eigen::Index write_json(std::ostream& out, const SteadyProblem& p, const SteadyR
   head["problem"] = p.path;
   head["name"] = p.name;
   head["inputs"] = p.echo;
-  head["circuit"] = std::visit([](const auto& c) { return std::string(c.name); }, p.transmission.circuit);
-  head["lockup_ratio"] = std::visit([](const auto& c) { return lockup_ratio(c); }, p.transmission.circuit);
+  if (p.topology) {
+    head["circuit"] = "topology";
+    nlohmann::json names = nlohmann::json::array();
+    for (const TopoRange& g : p.topology->ranges) names.push_back(g.name);
+    head["ranges"] = names;
+    head["range_choice"] = p.range_choice == RangeChoice::schedule ? "schedule" : "best_efficiency";
+  } else {
+    head["circuit"] = std::visit([](const auto& c) { return std::string(c.name); }, p.transmission.circuit);
+    head["lockup_ratio"] = std::visit([](const auto& c) { return lockup_ratio(c); }, p.transmission.circuit);
+  }
   const Eigen::Index n = run.points.omega_e.size();
   // Everything but the points, then the points one record a line, then the summary of the
   // records written (so that it holds even when writing was interrupted).
@@ -275,7 +297,9 @@ std::string steady_summary(const SteadyProblem& p, const SteadyRun& run) {
   const std::string of = run.interrupted() ? fmt::format(" of {} (interrupted)", run.requested) : "";
   s += fmt::format("  points   {}{} evaluated, {} feasible{}{}\n\n", n, of, ok, other.empty() ? "" : "; ", other);
 
-  s += "   v km/h   F_t kN   eps_1   eps_2   dp bar   Q L/min  P_in kW  P_h/P_in     eta  regime  status\n";
+  const bool ranges = !run.range.empty();
+  s += std::string("   v km/h   F_t kN   eps_1   eps_2   dp bar   Q L/min  P_in kW  P_h/P_in     eta  regime  ") +
+       (ranges ? "range  " : "") + "status\n";
   const int rows = int(std::min<Eigen::Index>(n, 11));
   for (int k = 0; k < rows; ++k) {
     const Eigen::Index i = rows > 1 ? Eigen::Index(std::llround(double(k) * double(n - 1) / double(rows - 1))) : 0;
@@ -286,10 +310,11 @@ std::string steady_summary(const SteadyProblem& p, const SteadyRun& run) {
                        status_text(st));
       continue;
     }
-    s += fmt::format("  {:7.2f}  {:7.2f}  {:6.3f}  {:6.3f}  {:7.1f}  {:8.1f}  {:7.2f}  {:8.3f}  {:6.3f}  {:>6}  {}\n",
+    s += fmt::format("  {:7.2f}  {:7.2f}  {:6.3f}  {:6.3f}  {:7.1f}  {:8.1f}  {:7.2f}  {:8.3f}  {:6.3f}  {:>6}  {}{}\n",
                      run.v_kmh[i], run.F_t[i] / units::kN, t.eps_1[i], t.eps_2[i], t.dp[i] / units::bar,
                      t.Q[i] / units::lpm, t.P_in[i] / units::kW, t.P_h_ratio[i], t.eta[i],
-                     regime_name(int(t.regime[i])), status_text(st));
+                     regime_name(int(t.regime[i])), ranges ? fmt::format("{:>5}  ", run.range[std::size_t(i)]) : "",
+                     status_text(st));
   }
   if (best >= 0)
     s += fmt::format("\n  best efficiency {:.4f} at {:.2f} km/h (P_h/P_in {:.3f}, Δp {:.1f} bar)\n", t.eta[best],

@@ -73,8 +73,16 @@ TopologyProblem parse_topology_problem(const std::string& text, const std::strin
     (void)e.optional_positive("torque_Nm");
     e.done();
   }
-  Topology& t = p.topology;
-  TableReader tt = top.table("topology");
+  // Steady and design tables are theirs to check (hmt steady, hmt optimise); hmt ranges
+  // needs none of them.
+  for (const char* k : {"sweep", "limits", "design", "duty", "requirements", "solver", "shift_targets"}) top.skip(k);
+  p.topology = read_topology(top.table("topology"), p.pump.displacement, p.motor.displacement);
+  top.done();
+  return p;
+}
+
+Topology read_topology(TableReader tt, double D_1, double D_2) {
+  Topology t;
   const auto names = tt.strings("members");
   if (names.size() > 100) tt.fail("members", "more than 100 members");
   for (std::size_t k = 0; k < names.size(); ++k) {
@@ -162,17 +170,23 @@ TopologyProblem parse_topology_problem(const std::string& text, const std::strin
     r.done();
     t.ranges.push_back(g);
   }
+  const std::string shifts = tt.choice("shifts", {"any", "synchronous"}, "any");
   tt.done();
-  top.done();
-  t.D_1 = p.pump.displacement;
-  t.D_2 = p.motor.displacement;
+  t.D_1 = D_1;
+  t.D_2 = D_2;
   try {
     find_idle_members(t);
     t.validate();
   } catch (const std::invalid_argument& e) {
-    throw ProblemError(fmt::format("{}: {}", one_line(path), one_line(e.what())));
+    throw ProblemError(fmt::format("{}: {}", one_line(tt.file()), one_line(e.what())));
   }
-  return p;
+  if (shifts == "synchronous")
+    for (const ShiftPoint& s : analyse_ranges(t).shifts)
+      if (!s.synchronous)
+        throw ProblemError(fmt::format("{}: topology.shifts = \"synchronous\": the shift {} → {} (clutch {}) is not synchronous: its "
+                                       "slip does not vanish anywhere on the settings path",
+                                       one_line(tt.file()), s.from, s.to, s.clutch));
+  return t;
 }
 
 TopologyProblem load_topology_problem(const std::string& path) {

@@ -112,6 +112,21 @@ HMT_INLINE void assemble_torques(const RangeCircuit<P>& c, const V& w_e, const V
   s.L_mech = loss;  // every mesh loss of the range
 }
 
+// Every range of a layout ready to solve, and the shift schedule: range r serves speed ratios
+// up to boundary[r] (the last one all above). The boundary is the synchronous shift point to
+// range r + 1; a shift without one, or synchronous only at rest (where a Vario-like layout
+// changes range), is made at the end of range r, its ratio_max.
+struct RangeSet {
+  std::vector<std::string> names;
+  std::vector<RangeCircuit<double>> circuits;
+  std::vector<double> ratio_min, ratio_max, boundary;
+  TopoUnit pump, motor;  // the settings' travel
+};
+RangeSet range_set(const Topology& t);
+int scheduled_range(const RangeSet& s, double ratio);
+// Whether settings lie within the units' travel (to 1e-9).
+bool within_travel(const RangeSet& s, double eps_1, double eps_2);
+
 // Per-element losses [W] at a solved state (for reports), in the order of table.elements.
 std::vector<double> range_element_losses(const RangeCircuit<double>& c, double M_1, double M_2, double w_e, double w_o);
 

@@ -15,6 +15,7 @@
 #include <nlohmann/json.hpp>
 
 #include "hmt/steady_state.hpp"
+#include "hmt/topology.hpp"
 
 namespace hmt::io {
 
@@ -50,9 +51,18 @@ struct Sweep {
   double tractive_force = 0.0;        // [N] for load = tractive_force
 };
 
+// How a sweep over a multi-range layout picks the range of a point: by the shift schedule
+// (range r between its shift points in shift order; where a shift has no synchronous point,
+// at the end of range r), or the most efficient of the ranges that reach the speed.
+enum class RangeChoice { schedule, best_efficiency };
+
 struct SteadyProblem {
   std::string path;          // as given
   std::string name, description;
+  // With a [topology] the layout is there and transmission holds only the units, fluid and
+  // limits (its circuit is unused).
+  std::optional<Topology> topology;
+  RangeChoice range_choice = RangeChoice::schedule;
   Transmission<double> transmission;
   Vehicle vehicle;
   Engine engine;
@@ -74,7 +84,9 @@ std::string read_text_file(const std::string& path, const std::string& what);
 SteadyProblem parse_steady_problem(const std::string& text, const std::string& path);
 
 // The machine tables of a file — `circuit`, [gears], [pump], [motor], [fluid], [engine],
-// [limits] — into p (for files that embed them, such as design problems).
+// [limits] — into p (for files that embed them, such as design problems). A [topology] in
+// place of `circuit` gives the layout (topology_problem.hpp; [gears] then holds final_drive
+// and wheel_radius_m only); readers of kinds that take no layout yet refuse it.
 // With dynamic_engine the [engine] table is left to the caller (cycle_problem.hpp reads it
 // with the dynamic engine's keys).
 class TableReader;

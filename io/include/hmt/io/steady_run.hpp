@@ -6,6 +6,7 @@
 #include <iosfwd>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -18,6 +19,7 @@ struct SteadyRun {
   PointTable points;
   Eigen::ArrayXd v_kmh;  // vehicle speed [km/h]
   Eigen::ArrayXd F_t;    // tractive force [N]
+  std::vector<std::string> range;  // per point, a [topology]'s range ("" unsolved); empty otherwise
   Eigen::Index requested = 0;  // points of the sweep; fewer are in the table when it was interrupted
   bool interrupted() const { return points.omega_e.size() < requested; }
 };
@@ -34,7 +36,8 @@ SteadyRun run_steady(const SteadyProblem& p, const BatchOptions& o = {},
                      const std::function<void(Eigen::Index, Eigen::Index)>& progress = {});
 
 // The output columns, in order: the OperatingPoint fields with v_kmh and F_t
-// after omega_o... as documented in README.md. Unsolved points leave numeric
+// after omega_o... as documented in README.md; with a [topology], `range` last (for such
+// problems L_mech holds every mesh loss, L_gear_1 and L_gear_2 are 0). Unsolved points leave numeric
 // cells empty (CSV) or null (JSON); their status says why.
 // Both stream record by record (no copy of the table), calling progress(done, total) now and
 // then; a set `cancel` stops them after a whole record (the JSON is still closed). They return

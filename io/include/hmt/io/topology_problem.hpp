@@ -24,6 +24,12 @@ struct TopologyProblem {
 };
 
 TopologyProblem load_topology_problem(const std::string& path);
+
+// The [topology] table alone (every problem kind with a layout reads it here), with the
+// units' displacements [m³/rad]: idle members found, validated; `shifts = "synchronous"`
+// makes a shift without a synchronous point an error. ProblemError naming file and element.
+class TableReader;
+Topology read_topology(TableReader tt, double D_1, double D_2);
 TopologyProblem parse_topology_problem(const std::string& text, const std::string& path);
 
 // The range analysis as JSON (`hmt ranges --format json`): ranges, shifts, control table.
