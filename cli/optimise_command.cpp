@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.hpp"
+#include "hmt/parallel.hpp"
 #include "interrupt.hpp"
 #include "hmt/design/cycle_evaluator.hpp"
 #include "hmt/design/optimise.hpp"
@@ -32,6 +33,7 @@ struct OptimiseArgs {
   std::string out_dir = "out";
   bool plot = true;
   bool quiet = false;
+  int threads = 0;  // layout searches: 0 = all cores (the result does not depend on it)
 };
 
 using io::number_or_null;
@@ -299,6 +301,131 @@ int run_cycle_design(const OptimiseArgs& a, const io::DesignFile& file, const de
   return code;
 }
 
+// A layout design ([topology]): the integer search with the continuous variables per
+// combination (layout_design.hpp); the start design, the optimum, the search's figures and
+// what it guarantees, the target table (shift_targets) or the duty points (duty_loss).
+int run_layout_design(const OptimiseArgs& a, const io::DesignFile& file, const design::SolverSpec& spec) {
+  const design::LayoutDesignProblem& L = *file.layout;
+  design::LayoutSearchResult res;
+  try {
+    res = design::layout_search(L, spec, a.threads);
+  } catch (const std::invalid_argument& e) {
+    std::cerr << "hmt optimise: " << a.problem << ": " << e.what() << "\n";
+    return kExitBadInput;
+  }
+  std::vector<double> x0;
+  for (const auto& v : L.vars) x0.push_back(v.var.start);
+  const design::LayoutEvaluator start_ev(L, x0, true);
+  std::vector<double> z0;
+  for (const auto& v : L.vars) z0.push_back(v.var.start);
+  const design::Evaluation e0 = start_ev.evaluate(z0.data(), false);
+  const design::LayoutEvaluator best_ev(L, res.best.x.empty() ? x0 : res.best.x, true);
+  const std::vector<double> xb = res.best.x.empty() ? x0 : res.best.x;
+  const design::Evaluation eb = best_ev.evaluate(xb.data(), false);
+  const design::RunResult& r = res.run;
+  const bool ok = res.best.status == design::RunStatus::success || res.best.status == design::RunStatus::max_evaluations ||
+                  res.best.status == design::RunStatus::solver_failure;
+  const bool interrupted = spec.cancel && spec.cancel->load();
+  const int code = interrupted ? kExitInterrupted : ok && r.status == design::RunStatus::success ? 0 : ok ? kExitFailure : kExitInfeasible;
+  const double to_kmh = L.omega_e * L.wheel_radius / L.final_drive / units::kmh;
+  nlohmann::json j;
+  j["command"] = "optimise";
+  j["problem"] = a.problem;
+  j["name"] = L.name;
+  j["source"] = L.source;
+  j["kind"] = "layout";
+  j["objective_kind"] = L.objective == design::LayoutObjective::shift_targets ? "shift_targets" : "duty_loss_kW";
+  j["status"] = interrupted ? "interrupted" : ok ? design::to_string(r.status) : "infeasible";
+  j["solver"] = spec.solver.name();
+  j["objective"] = ok ? nlohmann::json(eb.objective) : nlohmann::json(nullptr);
+  j["start_objective"] = e0.solved ? nlohmann::json(e0.objective) : nlohmann::json(nullptr);
+  nlohmann::json design = nlohmann::json::object(), start = nlohmann::json::object(), vars = nlohmann::json::array();
+  for (std::size_t k = 0; k < L.vars.size(); ++k) {
+    const auto& v = L.vars[k];
+    design[v.var.name] = xb[k];
+    start[v.var.name] = x0[k];
+    vars.push_back({{"name", v.var.name}, {"min", v.var.lower}, {"max", v.var.upper}, {"integer", v.integer}, {"multiple_of", v.step}});
+  }
+  j["design"] = design;
+  j["start_design"] = start;
+  j["variables"] = vars;
+  nlohmann::json top = nlohmann::json::array();
+  for (const auto& c : res.top) {
+    nlohmann::json d = nlohmann::json::object();
+    for (std::size_t k = 0; k < L.vars.size(); ++k) d[L.vars[k].var.name] = c.x[k];
+    top.push_back({{"objective", c.objective}, {"design", d}});
+  }
+  j["search"] = {{"combinations", res.combinations}, {"skipped_not_assembling", res.skipped}, {"evaluations", res.evaluations},
+                 {"wall_s", res.wall_s}, {"threads", resolve_threads(a.threads)}, {"guarantee", res.guarantee}, {"best", top}};
+  // The target points (both designs) and the constraints at the optimum.
+  nlohmann::json pts = nlohmann::json::array();
+  if (L.objective == design::LayoutObjective::shift_targets) {
+    const auto pb = design::target_points(L, design::layout_values(L, xb.data()));
+    const auto p0 = design::target_points(L, design::layout_values(L, x0.data()));
+    for (std::size_t i = 0; i < pb.ratio.size(); ++i) {
+      const std::string what = i == 0 ? "range " + L.base.ranges.front().name + " at rest"
+                               : i + 1 == pb.ratio.size() ? "range " + L.base.ranges.back().name + " at the top target"
+                                                          : "shift " + L.base.ranges[i - 1].name + " → " + L.base.ranges[i].name;
+      pts.push_back({{"point", what}, {"target_kmh", L.target_ratio[i] * to_kmh}, {"target_eps_1", L.target_eps_1[i]},
+                     {"v_kmh", number_or_null(pb.ratio[i] * to_kmh)}, {"eps_1", number_or_null(pb.eps_1[i])},
+                     {"start_v_kmh", number_or_null(p0.ratio[i] * to_kmh)}, {"start_eps_1", number_or_null(p0.eps_1[i])}});
+    }
+  }
+  j["points"] = pts;
+  nlohmann::json cons = nlohmann::json::array();
+  const auto& info = best_ev.constraints();
+  for (std::size_t i = 0; i < info.size() && i < eb.g.size(); ++i)
+    cons.push_back({{"name", info[i].name}, {"unit", info[i].unit}, {"value", eb.value[i]}, {"bound", eb.bound[i]},
+                    {"upper", info[i].upper}, {"g", eb.g[i]}});
+  j["constraints"] = cons;
+  j["inputs"] = file.echo;
+  const std::optional<std::string> json_path = write_optimum(a, j);
+  if (!json_path) return kExitFailure;
+  if (a.format == "json") {
+    std::cout << j.dump(1) << "\n";
+    return code;
+  }
+  if (a.quiet && code == 0) return code;
+  std::cout << fmt::format("hmt optimise — {}\n{}\n\n", L.name.empty() ? a.problem : L.name, L.description);
+  std::cout << fmt::format("  status     {}   (layout search; inner solver {})\n", j["status"].get<std::string>(), spec.solver.name());
+  std::cout << fmt::format("  objective  {}: {} (start design: {})\n", j["objective_kind"].get<std::string>(),
+                           ok ? fmt::format("{:.6g}", eb.objective) : "—", e0.solved ? fmt::format("{:.6g}", e0.objective) : "no solution");
+  std::cout << fmt::format("  search     {} combinations, {} lattice points that cannot assemble skipped, {} evaluations, {:.2f} s on {} threads\n",
+                           res.combinations, res.skipped, res.evaluations, res.wall_s, resolve_threads(a.threads));
+  std::cout << "             " << res.guarantee << "\n\n";
+  std::cout << "  variable                         start      optimum   bounds\n";
+  for (std::size_t k = 0; k < L.vars.size(); ++k) {
+    const auto& v = L.vars[k];
+    std::cout << fmt::format("  {:<28} {:>10.5g} {:>12.5g}   [{:g}, {:g}]{}\n", v.var.name, x0[k], xb[k], v.var.lower, v.var.upper,
+                             v.integer ? fmt::format(", multiples of {}", v.step) : "");
+  }
+  if (!pts.empty()) {
+    std::cout << "\n  point                          target km/h   eps_1   |  start km/h   eps_1  |  optimum km/h   eps_1\n";
+    for (const auto& q : pts) {
+      const auto n = [](const nlohmann::json& x, const char* f) { return x.is_null() ? std::string("—") : fmt::format(fmt::runtime(f), x.get<double>()); };
+      std::cout << fmt::format("  {:<30} {:>11.2f} {:>7.3f}   | {:>11} {:>7} | {:>13} {:>7}\n", q["point"].get<std::string>(),
+                               q["target_kmh"].get<double>(), q["target_eps_1"].get<double>(), n(q["start_v_kmh"], "{:.2f}"),
+                               n(q["start_eps_1"], "{:.3f}"), n(q["v_kmh"], "{:.2f}"), n(q["eps_1"], "{:.3f}"));
+    }
+  }
+  if (!cons.empty()) {
+    std::cout << "\n  constraints at the optimum:\n";
+    for (const auto& c : cons)
+      std::cout << fmt::format("    {:<40} {:>10.4g} {} {:.4g} {}\n", c["name"].get<std::string>(), c["value"].get<double>(),
+                               c["upper"].get<bool>() ? "<=" : ">=", c["bound"].get<double>(), c["unit"].get<std::string>());
+  }
+  if (res.top.size() > 1) {
+    std::cout << "\n  next best combinations:\n";
+    for (std::size_t i = 1; i < std::min<std::size_t>(res.top.size(), 5); ++i) {
+      std::string d;
+      for (std::size_t k = 0; k < L.vars.size(); ++k) d += fmt::format("{}{} = {:.5g}", k ? ", " : "", L.vars[k].var.name, res.top[i].x[k]);
+      std::cout << fmt::format("    {:.6g}: {}\n", res.top[i].objective, d);
+    }
+  }
+  std::cout << "\n  wrote " << *json_path << "\n";
+  return code;
+}
+
 int run_optimise(const OptimiseArgs& a) {
   io::DesignFile file;
   try {
@@ -321,6 +448,7 @@ int run_optimise(const OptimiseArgs& a) {
   if (!a.quiet) spec.progress = [](const std::string& s) { std::cerr << "hmt optimise: " << s << "\n"; };
   spec.cancel = interrupt_flag();
   if (p0.cycle) return run_cycle_design(a, file, spec);
+  if (file.layout) return run_layout_design(a, file, spec);
   // The base design is the machine as given (a planetary by teeth replaces its ratios).
   design::DesignProblem base_problem = p0;
   if (base_problem.space.planetary) {
@@ -505,6 +633,8 @@ std::function<int()> add_optimise(CLI::App& app) {
   s->add_option("--out-dir", args->out_dir, "Folder for the JSON and plots (created if missing)");
   s->add_flag("--no-plot{false}", args->plot, "Do not draw the gnuplot diagrams");
   s->add_flag("--quiet", args->quiet, "No progress on stderr; no report on success");
+  s->add_option("--threads", args->threads, "Threads of a layout design's integer search (0: all cores; the result does not depend on it)")
+      ->check(CLI::Range(0, 1024));
   return [args] { return run_optimise(*args); };
 }
 

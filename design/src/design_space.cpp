@@ -13,11 +13,13 @@ std::vector<std::pair<int, int>> tooth_pairs(const PlanetarySpec& p) {
   return out;
 }
 
-std::vector<double> DesignSpace::start() const {
-  std::vector<double> x;
-  for (int k : free) x.push_back(vars[k].start);
-  return x;
+FreeVariables DesignSpace::free_variables() const {
+  FreeVariables f;
+  for (int k : free) f.vars.push_back(vars[k]);
+  return f;
 }
+
+std::vector<double> DesignSpace::start() const { return free_variables().start(); }
 
 std::vector<double> DesignSpace::base_point() const {
   std::vector<double> x;
@@ -25,21 +27,24 @@ std::vector<double> DesignSpace::base_point() const {
   return x;
 }
 
-std::vector<double> DesignSpace::to_unit(const std::vector<double>& x) const {
+std::vector<double> DesignSpace::to_unit(const std::vector<double>& x) const { return free_variables().to_unit(x); }
+std::vector<double> DesignSpace::from_unit(const std::vector<double>& z) const { return free_variables().from_unit(z); }
+
+std::vector<double> FreeVariables::start() const {
+  std::vector<double> x;
+  for (const Variable& v : vars) x.push_back(v.start);
+  return x;
+}
+
+std::vector<double> FreeVariables::to_unit(const std::vector<double>& x) const {
   std::vector<double> z(x.size());
-  for (std::size_t i = 0; i < x.size(); ++i) {
-    const Variable& v = vars[free[i]];
-    z[i] = (x[i] - v.lower) / (v.upper - v.lower);
-  }
+  for (std::size_t i = 0; i < x.size(); ++i) z[i] = (x[i] - vars[i].lower) / (vars[i].upper - vars[i].lower);
   return z;
 }
 
-std::vector<double> DesignSpace::from_unit(const std::vector<double>& z) const {
+std::vector<double> FreeVariables::from_unit(const std::vector<double>& z) const {
   std::vector<double> x(z.size());
-  for (std::size_t i = 0; i < z.size(); ++i) {
-    const Variable& v = vars[free[i]];
-    x[i] = v.lower + z[i] * (v.upper - v.lower);
-  }
+  for (std::size_t i = 0; i < z.size(); ++i) x[i] = vars[i].lower + z[i] * (vars[i].upper - vars[i].lower);
   return x;
 }
 

@@ -28,11 +28,11 @@ struct Stop {};
 // eval() throws Stop.
 class Scaled {
  public:
-  Scaled(const Evaluator& ev, const DesignSpace& s, const SolverSpec& spec) : ev_(ev), s_(s), spec_(spec), t0_(Clock::now()) {}
+  Scaled(const Evaluator& ev, const FreeVariables& s, const SolverSpec& spec) : ev_(ev), s_(s), spec_(spec), t0_(Clock::now()) {}
   int n() const { return ev_.n(); }
   int m() const { return int(ev_.constraints().size()); }
   std::vector<double> x_of(const double* z) const { return s_.from_unit(std::vector<double>(z, z + n())); }
-  double range(int i) const { const Variable& v = s_.vars[s_.free[i]]; return v.upper - v.lower; }
+  double range(int i) const { const Variable& v = s_.vars[std::size_t(i)]; return v.upper - v.lower; }
   bool stopped() const { return bool(error) || interrupted; }
 
   Evaluation eval(const double* z, bool derivatives) {
@@ -104,7 +104,7 @@ class Scaled {
 
  private:
   const Evaluator& ev_;
-  const DesignSpace& s_;
+  const FreeVariables& s_;
   const SolverSpec& spec_;
   Clock::time_point t0_, last_ = Clock::now();
 };
@@ -490,6 +490,10 @@ void SolverSpec::validate() const {
 }
 
 RunResult optimise(const Evaluator& ev, const DesignSpace& space, const SolverSpec& spec) {
+  return optimise(ev, space.free_variables(), spec);
+}
+
+RunResult optimise(const Evaluator& ev, const FreeVariables& space, const SolverSpec& spec) {
   spec.validate();
   const auto t0 = Clock::now();
   RunResult res;

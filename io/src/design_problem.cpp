@@ -140,6 +140,162 @@ DutyPoint read_point(TableReader t, double default_omega_e, bool weighted) {
   return p;
 }
 
+void read_solver(TableReader o, SolverSettings& out) {
+  out.name = o.optional_string("name").value_or(out.name);
+  try {
+    (void)design::SolverChoice::parse(out.name);
+  } catch (const OptionError& e) {
+    o.fail("name", "one of \"ipopt\", \"nlopt\", \"nlopt:ALGORITHM\" (an NLopt algorithm such as LN_COBYLA)");
+  }
+  const long long starts = o.integer("starts", 1), seed = o.integer("seed", 1), maxe = o.integer("max_evaluations", 0);
+  if (starts < 1 || starts > 1000) o.fail("starts", "must be 1 to 1000");
+  if (seed < 0) o.fail("seed", "must not be negative");
+  if (maxe < 0 || maxe > 100000000) o.fail("max_evaluations", "must be 0 (the solver's default) to 100000000");
+  if (seed > 4294967295LL) o.fail("seed", "must be below 2^32");
+  out.starts = int(starts);
+  out.seed = unsigned(seed);
+  out.max_evaluations = int(maxe);
+  o.done();
+}
+
+// A design problem on a [topology] (layout_design.hpp): the machine tables with the layout,
+// [design] with objective and variables, [duty] and [requirements] for duty_loss, [solver].
+void parse_layout_design(TableReader& top, DesignFile& f, const std::string& path, const std::filesystem::path& dir) {
+  if (!top.has("base")) {  // else f.machine is the base file's
+    f.machine.path = path;
+    read_machine(top, f.machine);
+  }
+  design::LayoutDesignProblem L;
+  L.path = path;
+  L.name = top.optional_string("name").value_or("");
+  L.description = top.optional_string("description").value_or("");
+  L.source = top.optional_string("source").value_or("");
+  L.base = *f.machine.topology;
+  L.units = f.machine.transmission;
+  L.omega_e = f.machine.engine.speed;
+  L.final_drive = f.machine.vehicle.final_drive;
+  L.wheel_radius = f.machine.vehicle.wheel_radius;
+  L.dp_max = f.machine.transmission.limits.dp_max;
+  if (top.has("sweep")) top.skip("sweep");  // hmt steady's
+  const Topology& t = L.base;
+  const double to_ratio = L.final_drive / L.wheel_radius / L.omega_e;  // [1/(m/s)]
+  TableReader d = top.table("design");
+  const std::string obj = d.choice("objective", {"shift_targets", "duty_loss"});
+  L.objective = obj == "shift_targets" ? design::LayoutObjective::shift_targets : design::LayoutObjective::duty_loss;
+  for (TableReader& v : d.tables("variables")) {
+    design::LayoutVariable lv;
+    const std::string name = v.string("name");
+    lv.var.name = name;
+    // element.NAME.key, or pump/motor.displacement_cm3
+    const auto dot = name.find('.'), dot2 = name.rfind('.');
+    const std::string kind = name.substr(0, dot), key = name.substr(dot2 + 1);
+    const std::string elem = dot != dot2 ? name.substr(dot + 1, dot2 - dot - 1) : "";
+    const auto find = [&](const auto& list) {
+      for (std::size_t k = 0; k < list.size(); ++k)
+        if (list[k].name == elem) return int(k);
+      v.fail("name", fmt::format("no {} named '{}' in the [topology]", kind, elem));
+    };
+    if (kind == "gear" && key == "ratio" && dot != dot2) {
+      lv.knob = design::LayoutKnob::gear_ratio;
+      lv.element = find(t.gears);
+      lv.var.base = t.gears[std::size_t(lv.element)].ratio;
+    } else if (kind == "planetary" && (key == "z_sun" || key == "z_ring") && dot != dot2) {
+      lv.knob = key == "z_sun" ? design::LayoutKnob::z_sun : design::LayoutKnob::z_ring;
+      lv.element = find(t.planetaries);
+      const TopoPlanetary& g = t.planetaries[std::size_t(lv.element)];
+      lv.var.base = key == "z_sun" ? g.z_sun : g.z_ring;
+      lv.integer = true;
+    } else if ((kind == "pump" || kind == "motor") && key == "displacement_cm3" && dot == dot2) {
+      lv.knob = kind == "pump" ? design::LayoutKnob::pump_displacement : design::LayoutKnob::motor_displacement;
+      lv.var.base = (kind == "pump" ? t.D_1 : t.D_2) / units::cm3_per_rev;
+      lv.var.unit = "cm3/rev";
+    } else {
+      v.fail("name", "one of \"gear.NAME.ratio\", \"planetary.NAME.z_sun\", \"planetary.NAME.z_ring\", "
+                     "\"pump.displacement_cm3\", \"motor.displacement_cm3\"");
+    }
+    lv.var.lower = v.number("min");
+    lv.var.upper = v.number("max");
+    if (!(lv.var.upper > lv.var.lower)) v.fail("max", "must be above min");
+    if (lv.knob != design::LayoutKnob::gear_ratio && !(lv.var.lower > 0)) v.fail("min", "must be positive");
+    if (lv.var.lower * lv.var.upper <= 0) v.fail("min", "a ratio's bounds must have one sign (a zero ratio is singular)");
+    lv.var.start = v.optional_number("start").value_or(lv.var.base);
+    if (lv.var.start < lv.var.lower || lv.var.start > lv.var.upper) v.fail("start", "outside [min, max]");
+    lv.var.free = true;
+    if (lv.integer) {
+      const long long step = v.integer("multiple_of", 1);
+      if (step < 1 || step > 1000) v.fail("multiple_of", "must be 1 to 1000");
+      lv.step = int(step);
+      if (lv.var.upper - lv.var.lower > 2000) v.fail("max", "more than 2000 tooth counts: narrow the bounds");
+    } else if (v.has("multiple_of")) {
+      v.fail("multiple_of", "only tooth counts are integers");
+    }
+    for (const auto& o : L.vars)
+      if (o.var.name == name) v.fail("name", "given twice");
+    v.done();
+    L.vars.push_back(lv);
+  }
+  if (L.vars.empty()) d.fail("variables", "no design variables");
+  const std::size_t points = t.ranges.size() + 1;
+  if (L.objective == design::LayoutObjective::shift_targets) {
+    const auto required = [&](const char* k) {
+      auto v = d.optional_numbers(k);
+      if (!v) d.fail(k, "missing: the targets of objective = \"shift_targets\"");
+      return *v;
+    };
+    const auto kmh = required("shift_targets_kmh");
+    const auto eps = required("shift_targets_eps_1");
+    const std::string what = fmt::format("needs {} values: range {} at rest, the {} shifts, the last range's top", points,
+                                         t.ranges.front().name, points - 2);
+    if (kmh.size() != points) d.fail("shift_targets_kmh", what);
+    if (eps.size() != points) d.fail("shift_targets_eps_1", what);
+    for (double v : kmh) L.target_ratio.push_back(v * units::kmh * to_ratio);
+    L.target_eps_1 = eps;
+  } else {
+    for (const char* k : {"shift_targets_kmh", "shift_targets_eps_1"})
+      if (d.has(k)) d.fail(k, "belongs to objective = \"shift_targets\"");
+  }
+  L.shifts_in_travel = d.boolean("shifts_in_travel", false);
+  if (auto v = d.optional_positive("top_speed_kmh")) L.top_speed = *v * units::kmh;
+  const std::string rc = d.choice("range_choice", {"schedule", "best_efficiency"}, "best_efficiency");
+  L.range_choice = rc == "schedule" ? RangeChoice::schedule : RangeChoice::best_efficiency;
+  d.done();
+  if (L.objective == design::LayoutObjective::duty_loss) {
+    TableReader q = top.table("duty");
+    if (q.has("file") == q.has("points")) q.fail_table("give the duty as points = [...] or file = \"...\"");
+    if (q.has("file")) {
+      const std::string csv = (dir / q.string("file")).string();
+      L.duty = parse_duty_csv(read_text_file(csv, "duty file"), csv, L.omega_e);
+    } else {
+      for (TableReader& pt : q.tables("points")) L.duty.push_back(read_point(std::move(pt), L.omega_e, true));
+    }
+    double total = 0;
+    for (const auto& x : L.duty) total += x.weight;
+    if (!(total > 0 && std::isfinite(total))) q.fail_table("the duty weights must add up to a positive number");
+    q.done();
+    if (top.has("requirements")) {
+      TableReader r = top.table("requirements");
+      if (auto v = r.optional_positive("dp_max_bar")) L.dp_max = *v * units::bar;
+      if (r.has("max_force_kN") || r.has("max_force_speed_kmh"))
+        L.requirements.push_back({"max force", r.positive("max_force_speed_kmh") * units::kmh, r.positive("max_force_kN") * units::kN, L.omega_e, 0});
+      if (r.has("top_speed_kmh") || r.has("top_speed_force_kN"))
+        L.requirements.push_back({"top speed", r.positive("top_speed_kmh") * units::kmh, r.number("top_speed_force_kN") * units::kN, L.omega_e, 0});
+      r.done();
+    }
+    if (!std::isfinite(L.dp_max)) top.fail("requirements", "duty_loss needs dp_max_bar ([requirements] or [limits])");
+  } else {
+    for (const char* k : {"duty", "requirements"})
+      if (top.has(k)) top.fail(k, "belongs to objective = \"duty_loss\"");
+  }
+  f.solver.name = "nlopt:LD_SLSQP";
+  if (top.has("solver")) read_solver(top.table("solver"), f.solver);
+  try {
+    design::check_layout(L);
+  } catch (const std::invalid_argument& e) {
+    throw ProblemError(fmt::format("{}: {}", one_line(path), one_line(e.what())));
+  }
+  f.layout = std::move(L);
+}
+
 }  // namespace
 
 std::vector<DutyPoint> parse_duty_csv(const std::string& text, const std::string& path, double default_omega_e) {
@@ -188,6 +344,26 @@ DesignFile parse_design_problem(const std::string& text, const std::string& path
   design::DesignProblem& p = f.problem;
   p.path = path;
   const std::filesystem::path dir = std::filesystem::path(path).parent_path();
+  // A layout design: the [topology] in this file, or in the base file.
+  std::optional<SteadyProblem> base_machine;
+  if (top.has("base") && !top.has("cycle")) {
+    const std::string base = top.string("base");
+    try {
+      base_machine = load_steady_problem((dir / base).string());
+    } catch (const ProblemError& e) {
+      top.fail("base", e.what());
+    }
+  }
+  if (top.has("topology") || (base_machine && base_machine->topology)) {
+    if (base_machine) {
+      for (const char* k : {"topology", "gears", "pump", "motor", "fluid", "engine", "limits"})
+        if (top.has(k)) top.fail(k, "give the machine either by base = \"...\" or in this file, not both");
+      f.machine = *base_machine;
+    }
+    parse_layout_design(top, f, path, dir);
+    top.done();
+    return f;
+  }
   // A [cycle]: the designs are judged on a work cycle; the file is a cycle problem
   // (docs/simulate.md) plus [design], [objective], [requirements] and [solver].
   const bool cycle = top.has("cycle");
@@ -334,24 +510,7 @@ DesignFile parse_design_problem(const std::string& text, const std::string& path
     p.pareto_points = int(n);
     o.done();
   }
-  if (top.has("solver")) {
-    TableReader o = top.table("solver");
-    f.solver.name = o.optional_string("name").value_or("ipopt");
-    try {
-      (void)design::SolverChoice::parse(f.solver.name);
-    } catch (const OptionError& e) {
-      o.fail("name", "one of \"ipopt\", \"nlopt\", \"nlopt:ALGORITHM\" (an NLopt algorithm such as LN_COBYLA)");
-    }
-    const long long starts = o.integer("starts", 1), seed = o.integer("seed", 1), maxe = o.integer("max_evaluations", 0);
-    if (starts < 1 || starts > 1000) o.fail("starts", "must be 1 to 1000");
-    if (seed < 0) o.fail("seed", "must not be negative");
-    if (maxe < 0 || maxe > 100000000) o.fail("max_evaluations", "must be 0 (the solver's default) to 100000000");
-    if (seed > 4294967295LL) o.fail("seed", "must be below 2^32");
-    f.solver.starts = int(starts);
-    f.solver.seed = unsigned(seed);
-    f.solver.max_evaluations = int(maxe);
-    o.done();
-  }
+  if (top.has("solver")) read_solver(top.table("solver"), f.solver);
   top.done();
   return f;
 }

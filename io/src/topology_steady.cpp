@@ -8,36 +8,6 @@
 
 namespace hmt::io {
 
-OperatingPoint<double> solve_in_range(const RangeSet& s, int r, const Transmission<double>& units, double omega_e, double omega_o,
-                                      Load load, double target, const SolverOptions& o) {
-  OperatingPoint<double> op = with_circuit_kernel(s.circuits[std::size_t(r)], units.unit_1, units.unit_2, units.fluid, units.limits, o,
-                                                  [&](const auto& k) { return k.inverse(omega_e, omega_o, load, target); });
-  const int st = int(op.status);
-  if (!(st & status::unsolved) && !(st & status::eps_range) && !within_travel(s, op.eps_1, op.eps_2))
-    op.status = double(st | status::eps_range);
-  return op;
-}
-
-OperatingPoint<double> solve_chosen(const RangeSet& s, RangeChoice choice, const Transmission<double>& units, double omega_e,
-                                    double omega_o, Load load, double target, const SolverOptions& o, int* range) {
-  const double ratio = omega_o / omega_e;
-  const int scheduled = scheduled_range(s, ratio);
-  OperatingPoint<double> best = solve_in_range(s, scheduled, units, omega_e, omega_o, load, target, o);
-  int best_r = scheduled;
-  if (choice == RangeChoice::best_efficiency)
-    for (int r = 0; r < int(s.circuits.size()); ++r) {
-      if (r == scheduled || !(ratio >= s.ratio_min[std::size_t(r)] - 1e-12 && ratio <= s.ratio_max[std::size_t(r)] + 1e-12)) continue;
-      const OperatingPoint<double> op = solve_in_range(s, r, units, omega_e, omega_o, load, target, o);
-      if (int(op.status) != status::ok) continue;
-      if (int(best.status) != status::ok || op.eta > best.eta) {
-        best = op;
-        best_r = r;
-      }
-    }
-  if (range) *range = (int(best.status) & status::unsolved) ? -1 : best_r;
-  return best;
-}
-
 SteadyRun run_topology_steady(const SteadyProblem& p, const BatchOptions& o,
                               const std::function<void(Eigen::Index, Eigen::Index)>& progress) {
   o.validate();

@@ -26,6 +26,7 @@
 #include <vector>
 
 #include "hmt/circuit.hpp"
+#include "hmt/steady_state.hpp"
 #include "hmt/topology.hpp"
 
 namespace hmt {
@@ -126,6 +127,19 @@ RangeSet range_set(const Topology& t);
 int scheduled_range(const RangeSet& s, double ratio);
 // Whether settings lie within the units' travel (to 1e-9).
 bool within_travel(const RangeSet& s, double eps_1, double eps_2);
+
+// How a multi-range sweep or design picks the range of a point: by the shift schedule
+// (RangeSet::boundary), or the most efficient of the ranges that reach the speed ratio.
+enum class RangeChoice { schedule, best_efficiency };
+
+// One point: the inverse solve at (ω_e, ω_o) with the load in range r of the set (the units,
+// fluid and limits from `units`; its circuit unused); a setting outside the units' travel
+// adds status eps_range.
+OperatingPoint<double> solve_in_range(const RangeSet& s, int r, const Transmission<double>& units, double omega_e, double omega_o,
+                                      Load load, double target, const SolverOptions& o);
+// The point in the range the choice picks (its index in *range, −1 when none solved).
+OperatingPoint<double> solve_chosen(const RangeSet& s, RangeChoice choice, const Transmission<double>& units, double omega_e,
+                                    double omega_o, Load load, double target, const SolverOptions& o, int* range);
 
 // Per-element losses [W] at a solved state (for reports), in the order of table.elements.
 std::vector<double> range_element_losses(const RangeCircuit<double>& c, double M_1, double M_2, double w_e, double w_o);

@@ -68,6 +68,17 @@ struct Variable {
   bool free = false;
 };
 
+// The free variables a solver works on (optimise.hpp), in problem units, with their bounds
+// and starts: a DesignSpace's free parameters, or any other evaluator's variables (a
+// layout's gear ratios and tooth counts).
+struct FreeVariables {
+  std::vector<Variable> vars;
+  int n_free() const { return int(vars.size()); }
+  std::vector<double> start() const;
+  std::vector<double> to_unit(const std::vector<double>& x) const;    // x → z ∈ [0, 1]
+  std::vector<double> from_unit(const std::vector<double>& z) const;  // z → x
+};
+
 struct DesignSpace {
   bool output_coupled = true;
   bool by_lockup = false;                      // parameter 1 is the lockup ratio
@@ -95,6 +106,7 @@ struct DesignSpace {
   std::vector<double> base_point() const;      // free values of the base design
   std::vector<double> to_unit(const std::vector<double>& x) const;    // x → z
   std::vector<double> from_unit(const std::vector<double>& z) const;  // z → x
+  FreeVariables free_variables() const;
 };
 
 // The base transmission with the parameters replaced (loss models cast to T).

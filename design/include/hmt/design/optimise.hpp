@@ -121,7 +121,8 @@ struct RunResult {
 
 // Throws OptionError for invalid options (SolverSpec::validate), std::invalid_argument for a
 // design space with no free variable.
-RunResult optimise(const Evaluator& ev, const DesignSpace& space, const SolverSpec& spec);
+RunResult optimise(const Evaluator& ev, const FreeVariables& variables, const SolverSpec& spec);
+RunResult optimise(const Evaluator& ev, const DesignSpace& space, const SolverSpec& spec);  // its free variables
 
 std::vector<ConstraintResult> constraint_report(const Evaluator& ev, const Evaluation& e);
 

@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "hmt/design/evaluator.hpp"
+#include "hmt/design/layout_design.hpp"
 #include "hmt/io/cycle_problem.hpp"
 #include "hmt/io/problem.hpp"
 
@@ -27,6 +28,7 @@ struct DesignFile {
   SolverSettings solver;
   nlohmann::json echo;       // the design file's own tables
   std::optional<CycleProblem> cycle;  // a cycle design: the file read as a cycle problem
+  std::optional<design::LayoutDesignProblem> layout;  // a [topology] design (problem, space unused)
 };
 
 DesignFile load_design_problem(const std::string& path);

@@ -15,7 +15,7 @@
 #include <nlohmann/json.hpp>
 
 #include "hmt/steady_state.hpp"
-#include "hmt/topology.hpp"
+#include "hmt/range_circuit.hpp"
 
 namespace hmt::io {
 
@@ -50,11 +50,6 @@ struct Sweep {
   double output_torque = 0.0;         // [N·m] for load = output_torque
   double tractive_force = 0.0;        // [N] for load = tractive_force
 };
-
-// How a sweep over a multi-range layout picks the range of a point: by the shift schedule
-// (range r between its shift points in shift order; where a shift has no synchronous point,
-// at the end of range r), or the most efficient of the ranges that reach the speed.
-enum class RangeChoice { schedule, best_efficiency };
 
 struct SteadyProblem {
   std::string path;          // as given
