@@ -95,11 +95,11 @@ void check_layout(const LayoutDesignProblem& p) {
     throw std::invalid_argument(fmt::format("design.variables: {:.3g} combinations of tooth counts; at most 10^7 are enumerated", combos));
   if (p.objective == LayoutObjective::shift_targets && continuous > kMaxLayoutFree)
     throw std::invalid_argument(fmt::format("design.variables: {} continuous variables; at most {}", continuous, kMaxLayoutFree));
-  try {
-    check_assembly(p, x.data());
-  } catch (const std::invalid_argument& e) {
-    throw std::invalid_argument(std::string("design.variables: the start does not assemble: ") + e.what());
-  }
+  if (p.require_assembly) try {
+      check_assembly(p, x.data());
+    } catch (const std::invalid_argument& e) {
+      throw std::invalid_argument(std::string("design.variables: the start does not assemble: ") + e.what());
+    }
 }
 
 template <class T> TargetPoints<T> target_points(const LayoutDesignProblem& p, const LayoutValues<T>& v) {
@@ -357,11 +357,11 @@ LayoutSearchResult layout_search(const LayoutDesignProblem& p, const SolverSpec&
             rest /= lattice[j].size();
           }
           Outcome& o = out[i];
-          try {
-            check_assembly(p, x.data());
-          } catch (const std::invalid_argument&) {
-            continue;
-          }
+          if (p.require_assembly) try {
+              check_assembly(p, x.data());
+            } catch (const std::invalid_argument&) {
+              continue;
+            }
           o.assembles = true;
           const LayoutEvaluator ev(p, x);
           if (ev.n() == 0) {
@@ -423,10 +423,10 @@ LayoutSearchResult layout_search(const LayoutDesignProblem& p, const SolverSpec&
   std::string solver = ints.size() == p.vars.size() ? "no continuous variable" : "the continuous variables by " + spec.solver.name() + " from their starts";
   res.guarantee = ints.empty()
                       ? "no integer variables: one run of " + spec.solver.name()
-                      : fmt::format("exhaustive over the {} assembling combinations of the {} integer variables ({} lattice points, {} that "
+                      : fmt::format("exhaustive over the {} {}combinations of the {} integer variables ({} lattice points, {} that "
                                     "cannot assemble skipped); {} for each: the best combination is global over the lattice as far as "
                                     "each inner optimum is global",
-                                    res.combinations, ints.size(), total, res.skipped, solver);
+                                    res.combinations, p.require_assembly ? "assembling " : "", ints.size(), total, res.skipped, solver);
   res.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return res;
 }

@@ -255,6 +255,9 @@ void parse_layout_design(TableReader& top, DesignFile& f, const std::string& pat
       if (d.has(k)) d.fail(k, "belongs to objective = \"shift_targets\"");
   }
   L.shifts_in_travel = d.boolean("shifts_in_travel", false);
+  L.require_assembly = d.boolean("require_assembly", true);
+  if (!L.require_assembly && L.objective != design::LayoutObjective::shift_targets)
+    d.fail("require_assembly", "only shift targets are kinematic enough to skip assembly; duty_loss solves the layout");
   if (auto v = d.optional_positive("top_speed_kmh")) L.top_speed = *v * units::kmh;
   const std::string rc = d.choice("range_choice", {"schedule", "best_efficiency"}, "best_efficiency");
   L.range_choice = rc == "schedule" ? RangeChoice::schedule : RangeChoice::best_efficiency;

@@ -58,6 +58,9 @@ struct LayoutDesignProblem {
   std::vector<DutyPoint> duty, requirements;  // requirement points have weight 0
   RangeChoice range_choice = RangeChoice::best_efficiency;
   double dp_max = std::numeric_limits<double>::infinity();  // [Pa]
+  // false: tooth counts need not assemble (MathWorks' search: multiples of 3 only); shift
+  // targets only, the kinematics do not need whole planet teeth
+  bool require_assembly = true;
   // constraints
   bool shifts_in_travel = false;
   std::optional<double> top_speed;  // [m/s] reached by the last range's ratio_max
