@@ -371,6 +371,23 @@ int run_layout_design(const OptimiseArgs& a, const io::DesignFile& file, const d
                      {"start_v_kmh", number_or_null(p0.ratio[i] * to_kmh)}, {"start_eps_1", number_or_null(p0.eps_1[i])}});
     }
   }
+  if (L.objective == design::LayoutObjective::duty_loss && ok) {
+    std::vector<double> xf;
+    for (std::size_t k = 0; k < L.vars.size(); ++k) xf.push_back(xb[k]);
+    const auto solved = best_ev.points(xf.data());
+    std::vector<design::DutyPoint> all = L.duty;
+    all.insert(all.end(), L.requirements.begin(), L.requirements.end());
+    for (std::size_t i = 0; i < solved.size(); ++i) {
+      const auto& [op, range] = solved[i];
+      const bool u = int(op.status) & status::unsolved;
+      pts.push_back({{"label", all[i].label}, {"v_kmh", all[i].v / units::kmh}, {"F_kN", all[i].F / units::kN}, {"weight", all[i].weight},
+                     {"range", range}, {"status", status_text(int(op.status))}, {"eta", u ? nlohmann::json(nullptr) : nlohmann::json(op.eta)},
+                     {"P_loss_kW", u ? nlohmann::json(nullptr) : nlohmann::json((op.P_in - op.P_out) / units::kW)},
+                     {"dp_bar", u ? nlohmann::json(nullptr) : nlohmann::json(op.dp / units::bar)},
+                     {"eps_1", u ? nlohmann::json(nullptr) : nlohmann::json(op.eps_1)},
+                     {"eps_2", u ? nlohmann::json(nullptr) : nlohmann::json(op.eps_2)}});
+    }
+  }
   j["points"] = pts;
   nlohmann::json cons = nlohmann::json::array();
   const auto& info = best_ev.constraints();
@@ -399,7 +416,17 @@ int run_layout_design(const OptimiseArgs& a, const io::DesignFile& file, const d
     std::cout << fmt::format("  {:<28} {:>10.5g} {:>12.5g}   [{:g}, {:g}]{}\n", v.var.name, x0[k], xb[k], v.var.lower, v.var.upper,
                              v.integer ? fmt::format(", multiples of {}", v.step) : "");
   }
-  if (!pts.empty()) {
+  if (!pts.empty() && L.objective == design::LayoutObjective::duty_loss) {
+    std::cout << "\n  duty point                           weight  range      eta   P_loss kW   Δp bar   eps_1   eps_2  status\n";
+    for (const auto& q : pts) {
+      const auto n = [](const nlohmann::json& x, const char* f) { return x.is_null() ? std::string("—") : fmt::format(fmt::runtime(f), x.get<double>()); };
+      std::cout << fmt::format("  {:>6.2f} km/h {:>6.2f} kN {:<14} {:>6.3f}  {:<7} {:>6} {:>10} {:>8} {:>7} {:>7}  {}\n", q["v_kmh"].get<double>(),
+                               q["F_kN"].get<double>(), q["label"].get<std::string>(), q["weight"].get<double>(), q["range"].get<std::string>(),
+                               n(q["eta"], "{:.4f}"), n(q["P_loss_kW"], "{:.2f}"), n(q["dp_bar"], "{:.0f}"), n(q["eps_1"], "{:.3f}"),
+                               n(q["eps_2"], "{:.3f}"), q["status"].get<std::string>());
+    }
+  }
+  if (!pts.empty() && L.objective == design::LayoutObjective::shift_targets) {
     std::cout << "\n  point                          target km/h   eps_1   |  start km/h   eps_1  |  optimum km/h   eps_1\n";
     for (const auto& q : pts) {
       const auto n = [](const nlohmann::json& x, const char* f) { return x.is_null() ? std::string("—") : fmt::format(fmt::runtime(f), x.get<double>()); };

@@ -213,12 +213,24 @@ OperatingPoint<double> solve_chosen(const RangeSet& s, RangeChoice choice, const
   const int scheduled = scheduled_range(s, ratio);
   OperatingPoint<double> best = solve_in_range(s, scheduled, units, omega_e, omega_o, load, target, o);
   int best_r = scheduled;
+  // Best efficiency: a feasible point before one with flags, the higher η among feasible
+  // ones, the lower |Δp| among flagged ones; an unsolved point last.
+  const auto rank = [](const OperatingPoint<double>& op) {
+    const int st = int(op.status);
+    return st == status::ok ? 0 : (st & status::unsolved) ? 2 : 1;
+  };
+  const auto better = [&](const OperatingPoint<double>& a, const OperatingPoint<double>& b) {
+    const int ra = rank(a), rb = rank(b);
+    if (ra != rb) return ra < rb;
+    if (ra == 0) return a.eta > b.eta;
+    if (ra == 1) return std::abs(a.dp) < std::abs(b.dp);
+    return false;
+  };
   if (choice == RangeChoice::best_efficiency)
     for (int r = 0; r < int(s.circuits.size()); ++r) {
       if (r == scheduled || !(ratio >= s.ratio_min[std::size_t(r)] - 1e-12 && ratio <= s.ratio_max[std::size_t(r)] + 1e-12)) continue;
       const OperatingPoint<double> op = solve_in_range(s, r, units, omega_e, omega_o, load, target, o);
-      if (int(op.status) != status::ok) continue;
-      if (int(best.status) != status::ok || op.eta > best.eta) {
+      if (better(op, best)) {
         best = op;
         best_r = r;
       }

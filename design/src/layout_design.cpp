@@ -158,6 +158,10 @@ LayoutEvaluator::LayoutEvaluator(const LayoutDesignProblem& p, std::vector<doubl
     for (std::size_t r = 0; r + 1 < t.ranges.size(); ++r)
       info_.push_back({fmt::format("shift {} → {}: |eps_1| in travel", t.ranges[r].name, t.ranges[r + 1].name), "", kNaN, true});
   if (p.top_speed) info_.push_back({"top speed (last range)", "km/h", *p.top_speed / units::kmh, false});
+  if (p.speed_law != SpeedLaw::none) {
+    info_.push_back({"pump speed over the ranges", "rpm", kNaN, true});
+    info_.push_back({"motor speed over the ranges", "rpm", kNaN, true});
+  }
   if (p.objective == LayoutObjective::duty_loss) {
     std::size_t i = 0;
     for (const auto* pts : {&p.duty, &p.requirements})
@@ -233,6 +237,29 @@ template <class T> Evaluation LayoutEvaluator::kinematic(const T* x) const {
     e.bound.push_back(*p_.top_speed / units::kmh);
     g.push_back(T(1.0 - best / R_top));
   }
+  if (p_.speed_law != SpeedLaw::none) {
+    // Each unit's highest speed over the ranges at the corners of the settings path, where
+    // a linear-fractional speed has its extremes on each segment (no pole on a bounded path).
+    Requirements q;
+    q.speed_law = p_.speed_law;
+    for (const TopoUnit* u : {&t.pump, &t.motor}) {
+      T top(0.0);
+      for (std::size_t r = 0; r < t.ranges.size(); ++r) {
+        const RangeCoefficients<T> k = range_coefficients(t, int(r), v);
+        for (double sigma : {0.0, 1.0, 2.0}) {
+          const Settings st = settings_at(t, sigma);
+          const T w = T(k.ratio(u->shaft, T(st.eps_1 * v.D_1), T(st.eps_2 * v.D_2)) * p_.omega_e);
+          const double aw = std::abs(value_of(w));
+          if (std::isfinite(aw) && aw > std::abs(value_of(top))) top = value_of(w) < 0 ? T(-w) : w;
+        }
+      }
+      const bool pump = u == &t.pump;
+      const T rated = rated_speed(q, pump, T((pump ? v.D_1 : v.D_2) / units::cm3_per_rev));
+      e.value.push_back(value_of(top) / units::rpm);
+      e.bound.push_back(value_of(rated) / units::rpm);
+      g.push_back(T(top / rated - 1.0));
+    }
+  }
   e.objective = value_of(f);
   e.figures = {e.objective, err_r, err_e};
   for (const T& gi : g) e.g.push_back(value_of(gi));
@@ -269,8 +296,15 @@ Evaluation LayoutEvaluator::duty(const double* x) const {
       weight += d.weight;
       e.value.push_back(std::abs(op.dp) / units::bar);
       e.bound.push_back(p_.dp_max / units::bar);
-      // Beyond the units' travel the point is not reachable: count it violated by as much.
-      g_dp.push_back((st & status::eps_range) ? std::max(1.0, std::abs(op.dp) / p_.dp_max) : std::abs(op.dp) / p_.dp_max - 1.0);
+      // Beyond the units' travel the point is not reachable: violated by 0.05 plus ten times
+      // the settings' excess (graded, so that a solver sees the way back).
+      double excess = 0;
+      if (st & status::eps_range) {
+        const TopoUnit &a = t.pump, &b = t.motor;
+        excess = std::max({op.eps_1 - a.eps_max, a.eps_min - op.eps_1, op.eps_2 - b.eps_max, b.eps_min - op.eps_2, std::abs(op.s) - 2.0, 0.0});
+      }
+      const double g_p = std::abs(op.dp) / p_.dp_max - 1.0;
+      g_dp.push_back((st & status::eps_range) ? std::max(g_p, 0.0) + 0.05 + 10.0 * excess : g_p);
     }
   e.solved = true;
   e.loss_kW = weight > 0 ? loss / weight / units::kW : 0.0;
@@ -287,6 +321,25 @@ Evaluation LayoutEvaluator::duty(const double* x) const {
   e.value = value;
   e.bound = bound;
   return e;
+}
+
+std::vector<std::pair<OperatingPoint<double>, std::string>> LayoutEvaluator::points(const double* x) const {
+  std::vector<std::pair<OperatingPoint<double>, std::string>> out;
+  const std::vector<double> all = all_values(x);
+  const Topology t = layout_with(p_, all.data());
+  const RangeSet set = range_set(t);
+  Transmission<double> u = p_.units;
+  u.unit_1.displacement = t.D_1;
+  u.unit_2.displacement = t.D_2;
+  for (const auto* pts : {&p_.duty, &p_.requirements})
+    for (const DutyPoint& d : *pts) {
+      int r = -1;
+      const OperatingPoint<double> op = solve_chosen(set, p_.range_choice, u, d.omega_e > 0 ? d.omega_e : p_.omega_e,
+                                                     d.v * p_.final_drive / p_.wheel_radius, Load::output_torque,
+                                                     d.F * p_.wheel_radius / p_.final_drive, SolverOptions{}, &r);
+      out.push_back({op, r < 0 ? "" : set.names[std::size_t(r)]});
+    }
+  return out;
 }
 
 Evaluation LayoutEvaluator::evaluate(const double* x, bool derivatives) const {

@@ -275,9 +275,12 @@ void parse_layout_design(TableReader& top, DesignFile& f, const std::string& pat
     for (const auto& x : L.duty) total += x.weight;
     if (!(total > 0 && std::isfinite(total))) q.fail_table("the duty weights must add up to a positive number");
     q.done();
+    L.speed_law = design::SpeedLaw::catalogue;  // as today's duty designs
     if (top.has("requirements")) {
       TableReader r = top.table("requirements");
       if (auto v = r.optional_positive("dp_max_bar")) L.dp_max = *v * units::bar;
+      const std::string law = r.choice("unit_speed_law", {"catalogue", "none"}, "catalogue");
+      L.speed_law = law == "catalogue" ? design::SpeedLaw::catalogue : design::SpeedLaw::none;
       if (r.has("max_force_kN") || r.has("max_force_speed_kmh"))
         L.requirements.push_back({"max force", r.positive("max_force_speed_kmh") * units::kmh, r.positive("max_force_kN") * units::kN, L.omega_e, 0});
       if (r.has("top_speed_kmh") || r.has("top_speed_force_kN"))

@@ -137,7 +137,9 @@ enum class RangeChoice { schedule, best_efficiency };
 // adds status eps_range.
 OperatingPoint<double> solve_in_range(const RangeSet& s, int r, const Transmission<double>& units, double omega_e, double omega_o,
                                       Load load, double target, const SolverOptions& o);
-// The point in the range the choice picks (its index in *range, −1 when none solved).
+// The point in the range the choice picks (its index in *range, −1 when none solved): the
+// scheduled one, or by best efficiency the feasible point of highest η among the ranges that
+// reach the ratio (failing that a solved one with the lowest |Δp|, failing that unsolved).
 OperatingPoint<double> solve_chosen(const RangeSet& s, RangeChoice choice, const Transmission<double>& units, double omega_e,
                                     double omega_o, Load load, double target, const SolverOptions& o, int* range);
 

@@ -16,7 +16,9 @@
 //                  units' travel) and a top speed; derivatives by central differences.
 //
 // Constraints (both objectives, optional): every shift synchronous inside the pump's
-// travel (|ε_1 at the shift| ≤ its bound), the top speed reached by the last range.
+// travel (|ε_1 at the shift| ≤ its bound), the top speed reached by the last range, each
+// unit's highest speed over every range and the corners of the settings path at most its
+// rated speed (the catalogue or similarity law of today's designs, duty.hpp).
 //
 // Integer variables are searched by enumeration (layout_search): every assembling
 // combination on their lattice, the continuous variables optimised for each (optimise.hpp);
@@ -62,6 +64,7 @@ struct LayoutDesignProblem {
   // targets only, the kinematics do not need whole planet teeth
   bool require_assembly = true;
   // constraints
+  SpeedLaw speed_law = SpeedLaw::none;  // rated unit speeds against displacement (duty.hpp)
   bool shifts_in_travel = false;
   std::optional<double> top_speed;  // [m/s] reached by the last range's ratio_max
 };
@@ -95,6 +98,8 @@ class LayoutEvaluator final : public Evaluator {
   ThreadSafety thread_safety() const override { return ThreadSafety::constant; }
   Evaluation evaluate(const double* x, bool derivatives) const override;
   FreeVariables variables() const;
+  // duty_loss: the solved duty and requirement points of a design with their ranges ("" unsolved).
+  std::vector<std::pair<OperatingPoint<double>, std::string>> points(const double* x) const;
   std::vector<double> all_values(const double* x) const;  // every variable, x in the free slots
 
  private:
