@@ -980,3 +980,68 @@ TEST_CASE("hmt steady on a [topology]: ranges by schedule and by best efficiency
   CHECK(m.code == 2);
   CHECK(m.out.find("mode") != std::string::npos);
 }
+
+TEST_CASE("hmt optimise on layouts: shift targets with tooth counts, and the two-range tractor that meets 55 kN and 50 km/h", "[cli][topology][design]") {
+  const fs::path out = temp_dir() / "layout_opt";
+  const std::string dir = std::string(HMT_SOURCE_DIR) + "/problems/";
+  {
+    const Run r = hmt("optimise " + dir + "tractor_four_range_design.toml --format json --no-plot --quiet --threads 2 --out-dir " + out.string());
+    INFO(r.out.substr(0, 3000));
+    REQUIRE(r.code == 0);
+    const nlohmann::json j = nlohmann::json::parse(read(out / "tractor_four_range_design_optimum.json"));
+    CHECK(j["status"] == "success");
+    CHECK(j["kind"] == "layout");
+    CHECK(j["search"]["combinations"].get<int>() > 1000);
+    CHECK(j["search"]["guarantee"].get<std::string>().find("exhaustive") == 0);
+    // Every target met to a few per cent, every shift inside the pump's travel.
+    for (const auto& p : j["points"]) {
+      CHECK(std::abs(p["v_kmh"].get<double>() - p["target_kmh"].get<double>()) < 1.0);
+      CHECK(std::abs(p["eps_1"].get<double>() - p["target_eps_1"].get<double>()) < 0.02);
+    }
+    for (const auto& c : j["constraints"]) CHECK(c["g"].get<double>() <= 1e-6);
+    // Odd and multiple of 3: the sun teeth assemble with 99-tooth rings and 3 planets.
+    for (const char* k : {"planetary.PG1.z_sun", "planetary.PG2.z_sun", "planetary.PG3.z_sun"}) {
+      const int z = int(j["design"][k].get<double>());
+      CHECK(z % 3 == 0);
+      CHECK((99 - z) % 2 == 0);
+    }
+  }
+  {
+    const Run r = hmt("optimise " + dir + "tractor_two_range_design.toml --format json --no-plot --quiet --out-dir " + out.string());
+    INFO(r.out.substr(0, 3000));
+    REQUIRE(r.code == 0);
+    const nlohmann::json j = nlohmann::json::parse(read(out / "tractor_two_range_design_optimum.json"));
+    CHECK(j["status"] == "success");
+    CHECK(j["objective"].get<double>() < j["start_objective"].get<double>());
+    bool force = false, top = false;
+    for (const auto& p : j["points"]) {
+      CHECK(p["status"] == "ok");
+      CHECK(std::abs(p["dp_bar"].get<double>()) <= 450.0 + 1e-6);
+      force = force || (p["label"] == "max force" && p["F_kN"].get<double>() == 55.0 && p["range"] == "field");
+      top = top || (p["label"] == "top speed" && p["v_kmh"].get<double>() == 50.0 && p["range"] == "road");
+    }
+    CHECK(force);
+    CHECK(top);
+    for (const auto& c : j["constraints"]) CHECK(c["g"].get<double>() <= 1e-6);
+  }
+  {
+    // The loader found by wheel_loader_four_range_design.toml: 115 kN at 1.5 km/h inside the
+    // pressure limit, and 38 km/h in range 4.
+    std::string src = read(fs::path(dir) / "wheel_loader_four_range_topology.toml");
+    src.replace(src.find("load = \"engine\""), 15, "load = \"tractive_force\"\ntractive_force_kN = 115.0");
+    src.replace(src.find("v_kmh_end = 38.0"), 16, "v_kmh_end = 1.5");
+    src.replace(src.find("points = 75"), 11, "points = 3");
+    const Run r = hmt("steady " + write("loader115.toml", src).string() + " --format json --no-plot --quiet --out-dir " + out.string());
+    REQUIRE(r.code == 0);
+    const nlohmann::json j = nlohmann::json::parse(read(out / "loader115.json"));
+    const auto& last = j["points"].back();
+    CHECK(last["status"] == "ok");
+    CHECK(std::abs(last["v_kmh"].get<double>() - 1.5) < 1e-9);
+    CHECK(std::abs(last["F_t"].get<double>() - 115e3) < 1.0);
+    const Run q = hmt("ranges " + dir + "wheel_loader_four_range_topology.toml --format json --no-plot --quiet --out-dir " + out.string());
+    REQUIRE(q.code == 0);
+    const nlohmann::json k = nlohmann::json::parse(read(out / "wheel_loader_four_range_topology.json"));
+    CHECK(k["ranges"][3]["v_max_kmh"].get<double>() >= 38.0);
+    for (const auto& s : k["shifts"]) CHECK(s["synchronous"].get<bool>());
+  }
+}
