@@ -26,7 +26,7 @@ if(HMT_BUILD_TESTS)
 endif()
 
 add_executable(topology topology.cpp)
-target_link_libraries(topology PRIVATE hmt_io hmt_core hmt_options)
+target_link_libraries(topology PRIVATE hmt_io hmt_design hmt_core hmt_options fmt::fmt)
 target_compile_definitions(topology PRIVATE HMT_PROBLEMS_DIR="${PROJECT_SOURCE_DIR}/problems")
 if(HMT_BUILD_TESTS)
   add_test(NAME benchmark_topology_check COMMAND topology --check)

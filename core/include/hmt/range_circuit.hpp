@@ -61,9 +61,9 @@ template <class P> struct RangeCircuit {
 RangeCircuit<double> range_circuit(const Topology& t, int range);
 
 namespace detail {
-template <class V> double value_of(const V& x) {
+template <class V> double scalar_value(const V& x) {
   if constexpr (std::is_floating_point_v<V>) return x;
-  else if constexpr (num::is_dual_v<V>) return value_of(x.v);
+  else if constexpr (num::is_dual_v<V>) return scalar_value(x.v);
   else {
     static_assert(!num::is_lanes_v<V>, "range circuits solve points one at a time");
     return x.a;  // ceres::Jet
@@ -100,8 +100,8 @@ HMT_INLINE void assemble_torques(const RangeCircuit<P>& c, const V& w_e, const V
   const RangeTable& t = *c.table;
   const V& M_1 = s.unit_1.M;
   const V& M_2 = s.unit_2.M;
-  const int k = range_pattern(t, detail::value_of(M_1), detail::value_of(M_2), detail::value_of(w_e), detail::value_of(w_o),
-                              detail::value_of(s.omega_1), detail::value_of(s.omega_2));
+  const int k = range_pattern(t, detail::scalar_value(M_1), detail::scalar_value(M_2), detail::scalar_value(w_e), detail::scalar_value(w_o),
+                              detail::scalar_value(s.omega_1), detail::scalar_value(s.omega_2));
   const RangePattern& p = t.patterns[std::size_t(k)];
   s.M_e = V(p.c_e1 * M_1 + p.c_e2 * M_2);
   s.M_o = V(p.c_o1 * M_1 + p.c_o2 * M_2);
