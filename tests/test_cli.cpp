@@ -1045,3 +1045,37 @@ TEST_CASE("hmt optimise on layouts: shift targets with tooth counts, and the two
     for (const auto& s : k["shifts"]) CHECK(s["synchronous"].get<bool>());
   }
 }
+
+TEST_CASE("hmt ranges: the control table marks where the schedule uses each range, with every member's speed", "[cli][topology]") {
+  const fs::path out = temp_dir() / "ranges_used";
+  const Run r = hmt(std::string("ranges ") + HMT_SOURCE_DIR + "/problems/mathworks_cvt_4range_topology.toml --format json --no-plot --quiet --out-dir " +
+                    out.string());
+  REQUIRE(r.code == 0);
+  const nlohmann::json j = nlohmann::json::parse(read(out / "mathworks_cvt_4range_topology.json"));
+  std::istringstream csv(read(out / "mathworks_cvt_4range_topology_control.csv"));
+  std::string line;
+  std::getline(csv, line);
+  CHECK(line.find(",used,e_rpm,p_rpm,m_rpm,s1_rpm") != std::string::npos);
+  std::map<std::string, std::pair<double, double>> used;  // per range: lowest and highest used speed ratio
+  while (std::getline(csv, line)) {
+    std::vector<std::string> c;
+    std::stringstream ls(line);
+    for (std::string x; std::getline(ls, x, ',');) c.push_back(x);
+    REQUIRE(c.size() == 9 + 10);
+    CHECK(std::abs(std::stod(c[9]) - 2200.0) < 1e-6);  // the engine's speed
+    if (c[8] != "1") continue;
+    auto& u = used.emplace(c[0], std::pair<double, double>{1e9, -1e9}).first->second;
+    u.first = std::min(u.first, std::stod(c[4]));
+    u.second = std::max(u.second, std::stod(c[4]));
+  }
+  REQUIRE(used.size() == 4);
+  // Each range is used from the shift into it to the shift out of it (to the sampling).
+  for (std::size_t s = 0; s < 3; ++s) {
+    const double R = j["shifts"][s]["ratio"].get<double>();
+    const std::string from = j["shifts"][s]["from"], to = j["shifts"][s]["to"];
+    CHECK(used[from].second <= R + 1e-9);
+    CHECK(used[from].second > R - 0.01);
+    CHECK(used[to].first >= R - 1e-9);
+    CHECK(used[to].first < R + 0.01);
+  }
+}

@@ -175,14 +175,20 @@ RangeSet range_set(const Topology& t) {
     s.ratio_min.push_back(a.ranges[r].ratio_min);
     s.ratio_max.push_back(a.ranges[r].ratio_max);
   }
+  s.boundary = shift_boundaries(t, a);
+  return s;
+}
+
+std::vector<double> shift_boundaries(const Topology& t, const RangeAnalysis& a) {
+  std::vector<double> out;
   for (std::size_t r = 0; r + 1 < t.ranges.size(); ++r) {
-    double b = s.ratio_max[r];
+    double b = a.ranges[r].ratio_max;
     for (const ShiftPoint& sp : a.shifts)
       if (sp.from == t.ranges[r].name && sp.synchronous && std::abs(sp.ratio) > 1e-12) b = sp.ratio;
-    s.boundary.push_back(b);
+    out.push_back(b);
   }
-  s.boundary.push_back(std::numeric_limits<double>::infinity());
-  return s;
+  out.push_back(std::numeric_limits<double>::infinity());
+  return out;
 }
 
 int scheduled_range(const RangeSet& s, double ratio) {

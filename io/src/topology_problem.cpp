@@ -3,11 +3,13 @@
 #include <charconv>
 #include <cmath>
 #include <fstream>
+#include <limits>
 #include <ostream>
 
 #include <fmt/format.h>
 
 #include "hmt/io/gnuplot.hpp"
+#include "hmt/range_circuit.hpp"
 #include "hmt/io/toml_reader.hpp"
 #include "hmt/units.hpp"
 
@@ -229,34 +231,44 @@ nlohmann::json ranges_json(const TopologyProblem& p, const RangeAnalysis& a) {
 
 void write_control_csv(std::ostream& out, const TopologyProblem& p, int points_per_range) {
   const Topology& t = p.topology;
-  out << "range,sigma,eps_1,eps_2,ratio,v_kmh,pump_rpm,motor_rpm\n";
+  const std::vector<double> bound = shift_boundaries(t, analyse_ranges(t));
+  out << "range,sigma,eps_1,eps_2,ratio,v_kmh,pump_rpm,motor_rpm,used";
+  for (const std::string& m : t.members) out << "," << m << "_rpm";
+  out << "\n";
   for (std::size_t r = 0; r < t.ranges.size(); ++r) {
     const RangeKinematics k = range_kinematics(t, int(r));
+    const double lo = r == 0 ? -std::numeric_limits<double>::infinity() : bound[r - 1], hi = bound[r];
     for (int i = 0; i < points_per_range; ++i) {
       const double sigma = 2.0 * i / (points_per_range - 1);
       const Settings s = settings_at(t, sigma);
       const double a = s.eps_1 * t.D_1, b = s.eps_2 * t.D_2, R = k.ratio(t.output, a, b);
       if (!std::isfinite(R)) continue;
-      out << fmt::format("{},{:.4f},{:.6g},{:.6g},{:.8g},{:.6g},{:.6g},{:.6g}\n", t.ranges[r].name, sigma, s.eps_1, s.eps_2, R,
+      // used: the schedule runs this range at this ratio (between its shift points).
+      out << fmt::format("{},{:.4f},{:.6g},{:.6g},{:.8g},{:.6g},{:.6g},{:.6g},{:d}", t.ranges[r].name, sigma, s.eps_1, s.eps_2, R,
                          R * p.omega_e * p.wheel_radius / p.final_drive / units::kmh,
-                         k.ratio(t.pump.shaft, a, b) * p.omega_e / units::rpm, k.ratio(t.motor.shaft, a, b) * p.omega_e / units::rpm);
+                         k.ratio(t.pump.shaft, a, b) * p.omega_e / units::rpm, k.ratio(t.motor.shaft, a, b) * p.omega_e / units::rpm,
+                         int(R >= lo - 1e-12 && R <= hi + 1e-12));
+      for (std::size_t m = 0; m < t.members.size(); ++m) out << fmt::format(",{:.6g}", k.ratio(int(m), a, b) * p.omega_e / units::rpm);
+      out << "\n";
     }
   }
 }
 
 std::optional<std::string> plot_control(const TopologyProblem& p, const std::string& csv, const std::string& prefix, std::string& why) {
   if (!gnuplot_found(why)) return std::nullopt;
-  const std::string png = prefix + "_control.png", script = prefix + "_control.gp";
+  const std::string png = prefix + "_control.png", speeds_png = prefix + "_speeds.png", script = prefix + "_control.gp";
   std::ofstream gp(script);
   if (!gp) {
     why = "cannot write " + script;
     return std::nullopt;
   }
-  // One block of rows per range in the CSV: gnuplot's filter picks each range by name.
+  // One block of rows per range in the CSV: gnuplot's filter picks each range by name, and
+  // only the part the schedule uses (used = 1), so that the lines join at the shifts.
+  const Topology& t = p.topology;
   std::string settings, speeds;
-  for (std::size_t r = 0; r < p.topology.ranges.size(); ++r) {
-    const std::string n = p.topology.ranges[r].name;
-    const std::string sel = fmt::format("(strcol(1) eq \"{}\" ? column('v_kmh') : NaN)", n);
+  for (std::size_t r = 0; r < t.ranges.size(); ++r) {
+    const std::string n = t.ranges[r].name;
+    const std::string sel = fmt::format("(strcol(1) eq \"{}\" && column('used') == 1 ? column('v_kmh') : NaN)", n);
     settings += fmt::format("{}'{}' using {}:'eps_1' with lines lw 2 title 'ε_1, {}', '{}' using {}:'eps_2' with lines lw 2 dt 2 title 'ε_2, {}'",
                             r ? ", " : "", csv, sel, n, csv, sel, n);
     speeds += fmt::format("{}'{}' using {}:'pump_rpm' with lines lw 2 title 'pump, {}', '{}' using {}:'motor_rpm' with lines lw 2 dt 2 title 'motor, {}'",
@@ -264,9 +276,27 @@ std::optional<std::string> plot_control(const TopologyProblem& p, const std::str
   }
   gp << "set datafile separator ','\nset datafile columnheaders\n"
      << "set terminal pngcairo size 1000,800 font 'sans,10'\nset grid\nset key outside right top noenhanced\n"
-     << fmt::format("set output '{}'\nset multiplot layout 2,1 title \"Control table — {}\" noenhanced\n", png, p.name)
+     << fmt::format("set output '{}'\nset multiplot layout 2,1 title \"Control table — {} (each range where the schedule uses it)\" noenhanced\n", png, p.name)
      << "set xlabel 'v [km/h]'\nset ylabel 'setting'\nplot " << settings << "\n"
      << "set ylabel 'unit speed [rpm]'\nplot " << speeds << "\nunset multiplot\n";
+  // The speed diagram: every member's speed against vehicle speed over each range's whole
+  // settings path, a panel per range.
+  const int cols = t.ranges.size() > 2 ? 2 : 1, rows = int((t.ranges.size() + std::size_t(cols) - 1) / std::size_t(cols));
+  gp << fmt::format("set output '{}'\nset terminal pngcairo size {},{} font 'sans,10'\n", speeds_png, 560 * cols + 200, 380 * rows + 60)
+     << fmt::format("set multiplot layout {},{} title \"Speed diagram — {}: member speeds over each range's settings path\" noenhanced\n", rows,
+                    cols, p.name)
+     << "set xlabel 'v [km/h]'\nset ylabel 'speed [rpm]'\nset key outside right top noenhanced\n";
+  for (std::size_t r = 0; r < t.ranges.size(); ++r) {
+    std::string lines;
+    const std::string sel = fmt::format("(strcol(1) eq \"{}\" ? column('v_kmh') : NaN)", t.ranges[r].name);
+    for (std::size_t m = 0; m < t.members.size(); ++m)
+      lines += fmt::format("{}'{}' using {}:'{}_rpm' with lines lw 2 lc {} dt {} title '{}'", m ? ", " : "", csv, sel, t.members[m], m % 8 + 1,
+                           m / 8 + 1, t.members[m]);
+    std::string eng;
+    for (int c : t.ranges[r].engaged) eng += (eng.empty() ? "" : "+") + t.clutches[std::size_t(c)].name;
+    gp << fmt::format("set title 'range {} ({})' noenhanced\nplot {}\n", t.ranges[r].name, eng.empty() ? "no clutch" : eng, lines);
+  }
+  gp << "unset multiplot\n";
   gp.close();
   if (!run_gnuplot(script, why)) return std::nullopt;
   return png;

@@ -124,6 +124,8 @@ struct RangeSet {
   TopoUnit pump, motor;  // the settings' travel
 };
 RangeSet range_set(const Topology& t);
+// The schedule's boundaries alone (RangeSet::boundary) from a range analysis.
+std::vector<double> shift_boundaries(const Topology& t, const RangeAnalysis& a);
 int scheduled_range(const RangeSet& s, double ratio);
 // Whether settings lie within the units' travel (to 1e-9).
 bool within_travel(const RangeSet& s, double eps_1, double eps_2);

@@ -34,10 +34,13 @@ TopologyProblem parse_topology_problem(const std::string& text, const std::strin
 
 // The range analysis as JSON (`hmt ranges --format json`): ranges, shifts, control table.
 nlohmann::json ranges_json(const TopologyProblem& p, const RangeAnalysis& a);
-// The control table: per range, settings along the path against ratio and vehicle speed.
-void write_control_csv(std::ostream& out, const TopologyProblem& p, int points_per_range = 41);
+// The control table: per range, settings along the path against ratio and vehicle speed,
+// `used` where the shift schedule runs the range (range_circuit.hpp), every member's speed.
+void write_control_csv(std::ostream& out, const TopologyProblem& p, int points_per_range = 401);
 // The control table as a diagram (PREFIX_control.png): the settings and unit speeds against
-// vehicle speed, a line per range. nullopt (why) without gnuplot.
+// vehicle speed where the schedule uses each range; and the speed diagram
+// (PREFIX_speeds.png): every member's speed over each range's settings path, a panel per
+// range. Returns the first; nullopt (why) without gnuplot.
 std::optional<std::string> plot_control(const TopologyProblem& p, const std::string& csv, const std::string& prefix, std::string& why);
 
 }  // namespace hmt::io
