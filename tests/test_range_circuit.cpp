@@ -6,6 +6,8 @@
 
 #include <random>
 
+#include <ceres/jet.h>
+
 #include "helpers.hpp"
 #include "hmt/io/topology_problem.hpp"
 #include "hmt/range_circuit.hpp"
@@ -111,5 +113,37 @@ TEST_CASE("Every range of the shipped layouts balances power with unit and mesh 
     }
     CHECK(solved > 10);
     CHECK(lossy_elements > 0);
+  }
+}
+
+TEST_CASE("Range-circuit solves are Jet-capable: derivatives of the inverse solve equal central differences", "[topology][range_circuit][jet]") {
+  using J = ceres::Jet<double, 2>;
+  const io::TopologyProblem p = io::load_topology_problem(std::string(HMT_SOURCE_DIR) + "/problems/mathworks_cvt_4range_topology.toml");
+  const Fluid<double> fluid{0.0278, 870, 1.5e9};
+  for (int r = 0; r < 4; ++r) {
+    const RangeCircuit<double> rc = range_circuit(p.topology, r);
+    const RangeKinematics k = range_kinematics(p.topology, r);
+    // A speed inside the range: its full-mechanical point plus a little.
+    const double a = 0.3 * p.topology.D_1, b = p.topology.D_2;
+    const double w_o0 = k.ratio(p.topology.output, a, b) * p.omega_e, M_o0 = 700.0;
+    const auto solve = [&](const auto& w_o, const auto& M_o) {
+      using T = std::decay_t<decltype(w_o)>;
+      return with_circuit_kernel(rc, p.pump, p.motor, fluid, Limits<double>{}, SolverOptions{},
+                                 [&](const auto& kern) { return kern.inverse(T(p.omega_e), w_o, Load::output_torque, M_o); });
+    };
+    const OperatingPoint<J> j = solve(J(w_o0, 0), J(M_o0, 1));
+    REQUIRE(int(j.status.a) == status::ok);
+    const double h_w = 1e-6 * w_o0, h_m = 1e-6 * M_o0;
+    const auto fd = [&](double dw, double dm) {
+      const OperatingPoint<double> plus = solve(w_o0 + dw, M_o0 + dm), minus = solve(w_o0 - dw, M_o0 - dm);
+      return std::pair<double, double>{(plus.eps_1 - minus.eps_1) / (2 * (dw + dm)), (plus.M_e - minus.M_e) / (2 * (dw + dm))};
+    };
+    const auto [de_dw, dM_dw] = fd(h_w, 0.0);
+    const auto [de_dm, dM_dm] = fd(0.0, h_m);
+    INFO("range " << r + 1);
+    CHECK(std::abs(j.eps_1.v[0] - de_dw) <= 1e-5 * (std::abs(de_dw) + 1e-6));
+    CHECK(std::abs(j.eps_1.v[1] - de_dm) <= 1e-5 * (std::abs(de_dm) + 1e-9));
+    CHECK(std::abs(j.M_e.v[0] - dM_dw) <= 1e-5 * (std::abs(dM_dw) + 1e-6));
+    CHECK(std::abs(j.M_e.v[1] - dM_dm) <= 1e-5 * (std::abs(dM_dm) + 1e-6));
   }
 }
