@@ -315,13 +315,17 @@ int run_layout_design(const OptimiseArgs& a, const io::DesignFile& file, const d
   }
   std::vector<double> x0;
   for (const auto& v : L.vars) x0.push_back(v.var.start);
-  const design::LayoutEvaluator start_ev(L, x0, true);
-  std::vector<double> z0;
-  for (const auto& v : L.vars) z0.push_back(v.var.start);
-  const design::Evaluation e0 = start_ev.evaluate(z0.data(), false);
-  const design::LayoutEvaluator best_ev(L, res.best.x.empty() ? x0 : res.best.x, true);
   const std::vector<double> xb = res.best.x.empty() ? x0 : res.best.x;
-  const design::Evaluation eb = best_ev.evaluate(xb.data(), false);
+  // A design's evaluation: the integers fixed at its values, its continuous ones as free.
+  const auto continuous = [&](const std::vector<double>& all) {
+    std::vector<double> c;
+    for (std::size_t k = 0; k < L.vars.size(); ++k)
+      if (!L.vars[k].integer) c.push_back(all[k]);
+    return c;
+  };
+  const design::LayoutEvaluator start_ev(L, x0), best_ev(L, xb);
+  const design::Evaluation e0 = start_ev.evaluate(continuous(x0).data(), false);
+  const design::Evaluation eb = best_ev.evaluate(continuous(xb).data(), false);
   const design::RunResult& r = res.run;
   const bool ok = res.best.status == design::RunStatus::success || res.best.status == design::RunStatus::max_evaluations ||
                   res.best.status == design::RunStatus::solver_failure;
@@ -372,9 +376,7 @@ int run_layout_design(const OptimiseArgs& a, const io::DesignFile& file, const d
     }
   }
   if (L.objective == design::LayoutObjective::duty_loss && ok) {
-    std::vector<double> xf;
-    for (std::size_t k = 0; k < L.vars.size(); ++k) xf.push_back(xb[k]);
-    const auto solved = best_ev.points(xf.data());
+    const auto solved = best_ev.points(continuous(xb).data());
     std::vector<design::DutyPoint> all = L.duty;
     all.insert(all.end(), L.requirements.begin(), L.requirements.end());
     for (std::size_t i = 0; i < solved.size(); ++i) {

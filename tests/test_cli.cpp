@@ -521,6 +521,9 @@ TEST_CASE("Every shipped design problem: Ipopt and NLopt reach the same optimum,
   for (const auto& e : fs::directory_iterator(fs::path(HMT_SOURCE_DIR) / "problems")) {
     const std::string name = e.path().filename().string();
     if (name.size() < 12 || name.substr(name.size() - 12) != "_design.toml") continue;
+    // Layout designs ([topology]) search tooth counts by enumeration: their own tests.
+    const std::string text = read(e.path());
+    if (text.find("objective = \"shift_targets\"") != std::string::npos || text.find("objective = \"duty_loss\"") != std::string::npos) continue;
     // Sanitizer builds: two of them (the same code paths).
     if (kSanitized && name != "thesis_output_coupled_design.toml" && name != "wheel_loader_design.toml") continue;
     ++n;

@@ -397,6 +397,8 @@ LayoutSearchResult layout_search(const LayoutDesignProblem& p, const SolverSpec&
   std::vector<Outcome> out(total);
   SolverSpec inner = spec;
   inner.progress = nullptr;
+  // Ipopt's linear solver (MUMPS) keeps global state: its runs go one at a time.
+  if (spec.solver.kind == SolverKind::ipopt) threads = 1;
   std::mutex progress_lock;
   std::atomic<std::size_t> done{0};
   parallel_for(

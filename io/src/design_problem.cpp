@@ -353,6 +353,8 @@ DesignFile parse_design_problem(const std::string& text, const std::string& path
   // A layout design: the [topology] in this file, or in the base file.
   std::optional<SteadyProblem> base_machine;
   if (top.has("base") && !top.has("cycle")) {
+    for (const char* k : {"circuit", "topology", "gears", "pump", "motor", "fluid", "engine", "limits"})
+      if (top.has(k)) top.fail(k, "give the machine either by base = \"...\" or in this file, not both");
     const std::string base = top.string("base");
     try {
       base_machine = load_steady_problem((dir / base).string());

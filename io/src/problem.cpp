@@ -260,7 +260,14 @@ void read_machine(TableReader& top, SteadyProblem& p, bool dynamic_engine) {
     if (auto dp = l.optional_positive("dp_max_bar")) p.transmission.limits.dp_max = *dp * units::bar;
     l.done();
   }
-  if (layout) p.topology = read_topology(top.table("topology"), p.transmission.unit_1.displacement, p.transmission.unit_2.displacement);
+  if (layout) {
+    p.topology = read_topology(top.table("topology"), p.transmission.unit_1.displacement, p.transmission.unit_2.displacement);
+    try {
+      (void)range_set(*p.topology);  // every range solvable by settings, its loss table within bounds
+    } catch (const std::invalid_argument& e) {
+      throw ProblemError(fmt::format("{}: {}", one_line(top.file()), one_line(e.what())));
+    }
+  }
 }
 
 SteadyProblem parse_steady_problem(const std::string& text, const std::string& path) {

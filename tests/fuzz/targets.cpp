@@ -47,6 +47,22 @@ void design_problem(const std::uint8_t* data, std::size_t size) {
   } catch (const io::ProblemError&) {
     return;
   }
+  if (f.layout) {
+    // A layout design: its start, with and without gradients.
+    const design::LayoutDesignProblem& L = *f.layout;
+    if (L.duty.size() + L.requirements.size() > 16 || L.vars.size() > 8) return;
+    std::vector<double> x0, c0;
+    for (const auto& v : L.vars) {
+      x0.push_back(v.var.start);
+      if (!v.integer) c0.push_back(v.var.start);
+    }
+    const design::LayoutEvaluator ev(L, x0);
+    for (bool d : {false, true}) {
+      const design::Evaluation e = ev.evaluate(c0.data(), d);
+      if (e.solved && !std::isfinite(e.objective)) __builtin_trap();
+    }
+    return;
+  }
   design::DesignProblem& p = f.problem;
   const std::vector<double> x = p.space.base_point();
   if (p.cycle) {
@@ -143,7 +159,7 @@ void topology_problem(const std::uint8_t* data, std::size_t size) {
   } catch (const io::ProblemError&) {
     return;
   }
-  if (p.topology.members.size() > 24) return;  // the analysis is O(n⁴) per range
+  if (p.topology.members.size() > 24) return;  // the analysis is O(n³) per range
   (void)analyse_ranges(p.topology);  // a validated layout analyses without throwing
 }
 

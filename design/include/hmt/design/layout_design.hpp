@@ -129,7 +129,8 @@ struct LayoutSearchResult {
 };
 // Every assembling combination of the integer variables, in parallel over `threads`; for
 // each the continuous ones by `spec` (from their starts). Without integer variables a single
-// run. Deterministic for a given thread count.
+// run. The result does not depend on the thread count. Ipopt runs on one thread (MUMPS is not
+// thread-safe).
 LayoutSearchResult layout_search(const LayoutDesignProblem& p, const SolverSpec& spec, int threads = 1, int keep = 10);
 
 }  // namespace hmt::design
