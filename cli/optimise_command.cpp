@@ -338,7 +338,9 @@ int run_layout_design(const OptimiseArgs& a, const io::DesignFile& file, const d
   j["name"] = L.name;
   j["source"] = L.source;
   j["kind"] = "layout";
-  j["objective_kind"] = L.objective == design::LayoutObjective::shift_targets ? "shift_targets" : "duty_loss_kW";
+  j["objective_kind"] = L.objective == design::LayoutObjective::shift_targets ? "shift_targets"
+                        : L.objective == design::LayoutObjective::size        ? "size_cm3"
+                                                                              : "duty_loss_kW";
   j["status"] = interrupted ? "interrupted" : ok ? design::to_string(r.status) : "infeasible";
   j["solver"] = spec.solver.name();
   j["objective"] = ok ? nlohmann::json(eb.objective) : nlohmann::json(nullptr);
@@ -375,7 +377,7 @@ int run_layout_design(const OptimiseArgs& a, const io::DesignFile& file, const d
                      {"start_v_kmh", number_or_null(p0.ratio[i] * to_kmh)}, {"start_eps_1", number_or_null(p0.eps_1[i])}});
     }
   }
-  if (L.objective == design::LayoutObjective::duty_loss && ok) {
+  if (L.objective != design::LayoutObjective::shift_targets && ok) {
     const auto solved = best_ev.points(continuous(xb).data());
     std::vector<design::DutyPoint> all = L.duty;
     all.insert(all.end(), L.requirements.begin(), L.requirements.end());
@@ -418,7 +420,7 @@ int run_layout_design(const OptimiseArgs& a, const io::DesignFile& file, const d
     std::cout << fmt::format("  {:<28} {:>10.5g} {:>12.5g}   [{:g}, {:g}]{}\n", v.var.name, x0[k], xb[k], v.var.lower, v.var.upper,
                              v.integer ? fmt::format(", multiples of {}", v.step) : "");
   }
-  if (!pts.empty() && L.objective == design::LayoutObjective::duty_loss) {
+  if (!pts.empty() && L.objective != design::LayoutObjective::shift_targets) {
     std::cout << "\n  duty point                           weight  range      eta   P_loss kW   Δp bar   eps_1   eps_2  status\n";
     for (const auto& q : pts) {
       const auto n = [](const nlohmann::json& x, const char* f) { return x.is_null() ? std::string("—") : fmt::format(fmt::runtime(f), x.get<double>()); };

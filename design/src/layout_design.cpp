@@ -162,7 +162,7 @@ LayoutEvaluator::LayoutEvaluator(const LayoutDesignProblem& p, std::vector<doubl
     info_.push_back({"pump speed over the ranges", "rpm", kNaN, true});
     info_.push_back({"motor speed over the ranges", "rpm", kNaN, true});
   }
-  if (p.objective == LayoutObjective::duty_loss) {
+  if (p.objective != LayoutObjective::shift_targets) {
     std::size_t i = 0;
     for (const auto* pts : {&p.duty, &p.requirements})
       for (const DutyPoint& d : *pts) {
@@ -189,6 +189,7 @@ std::vector<double> LayoutEvaluator::all_values(const double* x) const {
 std::vector<std::string> LayoutEvaluator::figure_names() const {
   if (p_.objective == LayoutObjective::shift_targets)
     return {"objective: shift-target error (ratio² + eps_1²)", "largest ratio error", "largest eps_1 error"};
+  if (p_.objective == LayoutObjective::size) return {"objective: size V_1 + V_2 [cm3/rev]", "duty loss [kW]", "size V_1 + V_2 [cm3/rev]"};
   return {"objective: duty loss [kW]", "duty loss [kW]", "size V_1 + V_2 [cm3/rev]"};
 }
 
@@ -309,7 +310,7 @@ Evaluation LayoutEvaluator::duty(const double* x) const {
   e.solved = true;
   e.loss_kW = weight > 0 ? loss / weight / units::kW : 0.0;
   e.size_cm3 = (t.D_1 + t.D_2) / units::cm3_per_rev;
-  e.objective = e.loss_kW;
+  e.objective = p_.objective == LayoutObjective::size ? e.size_cm3 : e.loss_kW;
   e.figures = {e.objective, e.loss_kW, e.size_cm3};
   // The kinematic constraints first (their order in info_), then Δp.
   const Evaluation k = kinematic(x);

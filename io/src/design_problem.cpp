@@ -180,8 +180,10 @@ void parse_layout_design(TableReader& top, DesignFile& f, const std::string& pat
   const Topology& t = L.base;
   const double to_ratio = L.final_drive / L.wheel_radius / L.omega_e;  // [1/(m/s)]
   TableReader d = top.table("design");
-  const std::string obj = d.choice("objective", {"shift_targets", "duty_loss"});
-  L.objective = obj == "shift_targets" ? design::LayoutObjective::shift_targets : design::LayoutObjective::duty_loss;
+  const std::string obj = d.choice("objective", {"shift_targets", "duty_loss", "size"});
+  L.objective = obj == "shift_targets" ? design::LayoutObjective::shift_targets
+                : obj == "size"        ? design::LayoutObjective::size
+                                       : design::LayoutObjective::duty_loss;
   for (TableReader& v : d.tables("variables")) {
     design::LayoutVariable lv;
     const std::string name = v.string("name");
@@ -262,7 +264,7 @@ void parse_layout_design(TableReader& top, DesignFile& f, const std::string& pat
   const std::string rc = d.choice("range_choice", {"schedule", "best_efficiency"}, "best_efficiency");
   L.range_choice = rc == "schedule" ? RangeChoice::schedule : RangeChoice::best_efficiency;
   d.done();
-  if (L.objective == design::LayoutObjective::duty_loss) {
+  if (L.objective != design::LayoutObjective::shift_targets) {
     TableReader q = top.table("duty");
     if (q.has("file") == q.has("points")) q.fail_table("give the duty as points = [...] or file = \"...\"");
     if (q.has("file")) {
@@ -287,7 +289,7 @@ void parse_layout_design(TableReader& top, DesignFile& f, const std::string& pat
         L.requirements.push_back({"top speed", r.positive("top_speed_kmh") * units::kmh, r.number("top_speed_force_kN") * units::kN, L.omega_e, 0});
       r.done();
     }
-    if (!std::isfinite(L.dp_max)) top.fail("requirements", "duty_loss needs dp_max_bar ([requirements] or [limits])");
+    if (!std::isfinite(L.dp_max)) top.fail("requirements", fmt::format("{} needs dp_max_bar ([requirements] or [limits])", obj));
   } else {
     for (const char* k : {"duty", "requirements"})
       if (top.has(k)) top.fail(k, "belongs to objective = \"duty_loss\"");

@@ -14,6 +14,7 @@
 //                  (each duty point in the range its choice picks, range_circuit.hpp), with
 //                  requirement points (a force at a speed: solvable within Δp_max and the
 //                  units' travel) and a top speed; derivatives by central differences.
+//   size           the installed size V_1 + V_2 [cm³/rev] under the same points and constraints.
 //
 // Constraints (both objectives, optional): every shift synchronous inside the pump's
 // travel (|ε_1 at the shift| ≤ its bound), the top speed reached by the last range, each
@@ -45,7 +46,7 @@ struct LayoutVariable {
   int step = 1;            // integers: multiples of this
 };
 
-enum class LayoutObjective { shift_targets, duty_loss };
+enum class LayoutObjective { shift_targets, duty_loss, size };  // size: V_1 + V_2 under the duty constraints
 
 struct LayoutDesignProblem {
   std::string path, name, description, source;
