@@ -261,3 +261,35 @@ TEST_CASE("The MathWorks four-range CVT: range ratios, idle set 4, fixed ratios 
       CHECK_THAT(ls.M_e * w_e - P_units, Catch::Matchers::WithinAbs(M_o * w[std::size_t(t.output)] + ls.loss, 1e-9 * std::abs(ls.M_e * w_e)));
     }
 }
+
+TEST_CASE("Willis on every planetary, every gear and every engaged clutch of the shipped layouts at random states", "[topology]") {
+  std::mt19937_64 g(17);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  int checked = 0;
+  for (const char* name : {"tractor_two_range_topology", "compound_two_range_topology", "mathworks_cvt_4range_topology",
+                           "tractor_four_range_topology", "wheel_loader_four_range_topology"}) {
+    const io::TopologyProblem p = io::load_topology_problem(std::string(HMT_SOURCE_DIR) + "/problems/" + name + ".toml");
+    const Topology& t = p.topology;
+    for (std::size_t r = 0; r < t.ranges.size(); ++r)
+      for (int trial = 0; trial < 20; ++trial) {
+        const double e1 = t.pump.eps_min + (t.pump.eps_max - t.pump.eps_min) * u(g);
+        const double e2 = t.motor.eps_min + (t.motor.eps_max - t.motor.eps_min) * (0.2 + 0.8 * u(g));
+        const std::vector<double> w = member_speeds(t, int(r), p.omega_e, e1, e2);
+        if (!std::isfinite(w[std::size_t(t.output)])) continue;
+        const double scale = p.omega_e * 10;
+        INFO(name << " range " << t.ranges[r].name);
+        for (const TopoPlanetary& q : t.planetaries)
+          CHECK(std::abs(w[std::size_t(q.sun)] - q.i0() * w[std::size_t(q.ring)] - (1 - q.i0()) * w[std::size_t(q.carrier)]) <= 1e-12 * scale);
+        for (const TopoGear& q : t.gears) CHECK(std::abs(w[std::size_t(q.to)] - q.ratio * w[std::size_t(q.from)]) <= 1e-12 * scale);
+        for (int c : t.ranges[r].engaged) {
+          const TopoClutch& k = t.clutches[std::size_t(c)];
+          CHECK(std::abs(w[std::size_t(k.a)] - (k.b == kGround ? 0.0 : w[std::size_t(k.b)])) <= 1e-12 * scale);
+        }
+        // The flow row, and the engine.
+        CHECK(std::abs(e1 * t.D_1 * w[std::size_t(t.pump.shaft)] - e2 * t.D_2 * w[std::size_t(t.motor.shaft)]) <= 1e-12 * scale * t.D_1);
+        CHECK(std::abs(w[std::size_t(t.input)] - p.omega_e) <= 1e-12 * scale);
+        ++checked;
+      }
+  }
+  CHECK(checked > 200);
+}
