@@ -37,7 +37,8 @@ int run_ranges(const RangesArgs& a) {
   if (!out->write(prefix + "_control.csv", [&](std::ostream& f) { io::write_control_csv(f, p); })) return kExitFailure;
   std::string why;
   if (a.plot) {
-    if (auto png = io::plot_control(p, prefix + "_control.csv", prefix, why)) out->add(*png);
+    if (auto pngs = io::plot_control(p, prefix + "_control.csv", prefix, why))
+      for (const std::string& f : *pngs) out->add(f);
     else if (!a.quiet) std::cerr << "hmt ranges: " << why << "\n";
   }
   if (a.format == "json") {

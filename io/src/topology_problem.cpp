@@ -254,7 +254,7 @@ void write_control_csv(std::ostream& out, const TopologyProblem& p, int points_p
   }
 }
 
-std::optional<std::string> plot_control(const TopologyProblem& p, const std::string& csv, const std::string& prefix, std::string& why) {
+std::optional<std::vector<std::string>> plot_control(const TopologyProblem& p, const std::string& csv, const std::string& prefix, std::string& why) {
   if (!gnuplot_found(why)) return std::nullopt;
   const std::string png = prefix + "_control.png", speeds_png = prefix + "_speeds.png", script = prefix + "_control.gp";
   std::ofstream gp(script);
@@ -299,7 +299,7 @@ std::optional<std::string> plot_control(const TopologyProblem& p, const std::str
   gp << "unset multiplot\n";
   gp.close();
   if (!run_gnuplot(script, why)) return std::nullopt;
-  return png;
+  return std::vector<std::string>{png, speeds_png};
 }
 
 }  // namespace hmt::io

@@ -6,6 +6,7 @@
 // file and the element.
 #include <optional>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -40,7 +41,7 @@ void write_control_csv(std::ostream& out, const TopologyProblem& p, int points_p
 // The control table as a diagram (PREFIX_control.png): the settings and unit speeds against
 // vehicle speed where the schedule uses each range; and the speed diagram
 // (PREFIX_speeds.png): every member's speed over each range's settings path, a panel per
-// range. Returns the first; nullopt (why) without gnuplot.
-std::optional<std::string> plot_control(const TopologyProblem& p, const std::string& csv, const std::string& prefix, std::string& why);
+// range. Returns both; nullopt (why) without gnuplot.
+std::optional<std::vector<std::string>> plot_control(const TopologyProblem& p, const std::string& csv, const std::string& prefix, std::string& why);
 
 }  // namespace hmt::io
