@@ -25,5 +25,6 @@ std::function<int()> add_optimise(CLI::App& app);
 std::function<int()> add_simulate(CLI::App& app);
 std::function<int()> add_study(CLI::App& app);
 std::function<int()> add_ranges(CLI::App& app);
+std::function<int()> add_sweep(CLI::App& app);
 
 }  // namespace hmt::cli

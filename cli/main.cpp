@@ -46,6 +46,8 @@ int main(int argc, char** argv) {
   app.get_subcommand("study")->callback([&] { run = study; });
   const auto ranges = hmt::cli::add_ranges(app);
   app.get_subcommand("ranges")->callback([&] { run = ranges; });
+  const auto sweep = hmt::cli::add_sweep(app);
+  app.get_subcommand("sweep")->callback([&] { run = sweep; });
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -1082,3 +1082,41 @@ TEST_CASE("hmt ranges: the control table marks where the schedule uses each rang
     CHECK(used[to].first < R + 0.01);
   }
 }
+
+TEST_CASE("hmt sweep: the contract's columns, the same file on 1 and 2 threads, a killed sweep resumed gives the same file", "[cli][sweep]") {
+  const std::string problem = std::string(HMT_SOURCE_DIR) + "/problems/thesis_output_coupled_design.toml";
+  const fs::path a = temp_dir() / "sweep1", b = temp_dir() / "sweep2";
+  const std::string csv = "thesis_output_coupled_design_sweep.csv";
+  for (const char* method : {"sobol", "lhs", "grid"}) {
+    INFO(method);
+    const Run r1 = hmt("sweep " + problem + " --method " + method + " --points 40 --seed 3 --threads 1 --quiet --no-plot --out-dir " + a.string());
+    const Run r2 = hmt("sweep " + problem + " --method " + method + " --points 40 --seed 3 --threads 2 --quiet --no-plot --out-dir " + b.string());
+    REQUIRE(r1.code == 0);
+    REQUIRE(r2.code == 0);
+    const std::string full = read(a / csv);
+    CHECK(full == read(b / csv));
+    // The header: every free variable in the file's units, objective, feasible, a column per constraint.
+    const std::string header = full.substr(0, full.find('\n'));
+    CHECK(header.find("index,lockup_ratio,k_hm,pump_displacement_cm3,motor_displacement_cm3,objective,feasible,max_violation,dp[0") == 0);
+    const long rows = long(std::count(full.begin(), full.end(), '\n')) - 1;
+    CHECK(rows == (std::string(method) == "grid" ? 16 : 40));  // a grid of 2^4 (40 rounds down to k^4)
+    // Kill it: keep the header, the first rows and half a row; --resume must give the same file.
+    std::size_t cut = 0;
+    for (int k = 0; k < 12; ++k) cut = full.find('\n', cut) + 1;
+    cut += 17;
+    {
+      std::ofstream f(b / csv, std::ios::trunc);
+      f << full.substr(0, cut);
+    }
+    const Run r3 = hmt("sweep " + problem + " --method " + method + " --points 40 --seed 3 --threads 2 --quiet --no-plot --resume --out-dir " + b.string());
+    REQUIRE(r3.code == 0);
+    CHECK(read(b / csv) == full);
+  }
+  // Resume refuses another sweep's file; a sweep needs continuous variables.
+  const Run bad = hmt("sweep " + problem + " --method sobol --points 41 --seed 3 --quiet --no-plot --resume --out-dir " + b.string());
+  CHECK(bad.code == 2);
+  CHECK(bad.out.find("written by another sweep") != std::string::npos);
+  const nlohmann::json j = nlohmann::json::parse(read(a / "thesis_output_coupled_design_sweep.json"));
+  CHECK(j["designs"] == 16);
+  CHECK(j["complete"] == true);
+}

@@ -1,0 +1,294 @@
+// `hmt sweep PROBLEM.toml [--method grid|lhs|sobol] [--points N] [--seed S] [--out-dir DIR]
+//  [--format csv|json] [--threads N] [--resume]`: a design problem's free variables over a grid,
+// a Latin hypercube or Sobol' points (sampling.hpp); every design's objective, feasibility and
+// constraints into DIR/STEM_sweep.csv, a summary with the best feasible design into
+// DIR/STEM_sweep.json, the objective over two variables as DIR/STEM_sweep.png. The designs are
+// evaluated by the problem's own evaluator on its exact model (no smoothing), in chunks over
+// threads (the file does not depend on the thread count); --resume continues a killed sweep
+// from its last complete row.
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <limits>
+#include <memory>
+#include <sstream>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "commands.hpp"
+#include "hmt/design/cycle_evaluator.hpp"
+#include "hmt/design/layout_design.hpp"
+#include "hmt/design/sampling.hpp"
+#include "hmt/io/design_problem.hpp"
+#include "hmt/io/gnuplot.hpp"
+#include "interrupt.hpp"
+#include "outputs.hpp"
+
+namespace hmt::cli {
+namespace {
+
+struct SweepArgs {
+  std::string problem;
+  std::string method = "sobol";
+  long long points = 256;
+  long long seed = 1;
+  std::string out_dir = "out";
+  std::string format = "csv";
+  int threads = 0;
+  bool resume = false;
+  bool plot = true;
+  bool quiet = false;
+  std::string plot_vars;  // "NAME,NAME": the plot's axes (default the first two variables)
+};
+
+// A column name without the CSV's separator or quotes.
+std::string column(std::string s) {
+  for (char& c : s)
+    if (c == ',' || c == '"' || c == '\n') c = ' ';
+  return s;
+}
+
+std::string number(double x) { return std::isfinite(x) ? fmt::format("{:.10g}", x) : ""; }
+
+int run_sweep(const SweepArgs& a) {
+  io::DesignFile file;
+  try {
+    file = io::load_design_problem(a.problem);
+  } catch (const io::ProblemError& e) {
+    std::cerr << "hmt sweep: " << e.what() << "\n";
+    return kExitBadInput;
+  }
+  // The problem's evaluator on the exact model, and its free variables.
+  std::unique_ptr<design::Evaluator> ev;
+  design::FreeVariables vars;
+  try {
+    if (file.layout) {
+      std::vector<double> x0;
+      for (const auto& v : file.layout->vars) x0.push_back(v.var.start);
+      auto le = std::make_unique<design::LayoutEvaluator>(*file.layout, x0);
+      vars = le->variables();
+      ev = std::move(le);
+    } else if (file.problem.cycle) {
+      ev = std::make_unique<design::CycleEvaluator>(file.problem, file.problem.objective);
+      vars = file.problem.space.free_variables();
+    } else {
+      ev = std::make_unique<design::DutyEvaluator>(file.problem, file.problem.objective, std::nullopt, false);
+      vars = file.problem.space.free_variables();
+    }
+  } catch (const std::invalid_argument& e) {
+    std::cerr << "hmt sweep: " << a.problem << ": " << e.what() << "\n";
+    return kExitBadInput;
+  }
+  if (vars.n_free() == 0) {
+    std::cerr << "hmt sweep: " << a.problem << ": no free continuous variable to sweep (tooth counts are searched by hmt optimise)\n";
+    return kExitBadInput;
+  }
+  std::optional<design::SamplePlan> plan;
+  try {
+    plan.emplace(design::sample_method(a.method), vars.n_free(), std::int64_t(a.points), std::uint64_t(a.seed));
+  } catch (const std::invalid_argument& e) {
+    std::cerr << "hmt sweep: " << e.what() << "\n";
+    return kExitBadInput;
+  }
+  std::optional<Outputs> out = Outputs::open("sweep", a.out_dir, a.problem);
+  if (!out) return kExitFailure;
+  const std::string csv_path = out->prefix() + "_sweep.csv", json_path = out->prefix() + "_sweep.json";
+  const auto& info = ev->constraints();
+  std::string header = "index";
+  for (const auto& v : vars.vars) header += "," + column(v.name);
+  header += ",objective,feasible,max_violation";
+  for (const auto& c : info) header += "," + column(c.name + (c.unit.empty() ? "" : " [" + c.unit + "]"));
+  const nlohmann::json plan_json = {{"problem", a.problem}, {"method", a.method}, {"points", plan->size()}, {"seed", a.seed},
+                                    {"variables", [&] {
+                                       nlohmann::json v = nlohmann::json::array();
+                                       for (const auto& x : vars.vars) v.push_back({{"name", x.name}, {"min", x.lower}, {"max", x.upper}});
+                                       return v;
+                                     }()}};
+  // Resume: the rows already there, when the plan and the header are the same.
+  std::int64_t start = 0;
+  namespace fs = std::filesystem;
+  if (a.resume && fs::exists(csv_path)) {
+    std::ifstream meta(out->prefix() + "_sweep.plan.json");
+    nlohmann::json old;
+    try {
+      meta >> old;
+    } catch (const std::exception&) {
+      old = nullptr;
+    }
+    if (old != plan_json) {
+      std::cerr << "hmt sweep: --resume: " << csv_path << " was written by another sweep (method, points, seed or variables differ)\n";
+      return kExitBadInput;
+    }
+    std::ifstream in(csv_path, std::ios::binary);
+    std::string line;
+    std::uintmax_t keep = 0;
+    if (!std::getline(in, line) || line != header || in.eof()) {
+      std::cerr << "hmt sweep: --resume: " << csv_path << " has another header\n";
+      return kExitBadInput;
+    }
+    keep = line.size() + 1;
+    while (std::getline(in, line)) {
+      if (in.eof()) break;  // no newline: a row cut by the kill
+      if (line.substr(0, line.find(',')) != std::to_string(start)) break;
+      keep += line.size() + 1;
+      ++start;
+    }
+    in.close();
+    fs::resize_file(csv_path, keep);
+  } else {
+    std::ofstream f(csv_path, std::ios::trunc);
+    f << header << "\n";
+    std::ofstream m(out->prefix() + "_sweep.plan.json", std::ios::trunc);
+    m << plan_json.dump(1) << "\n";
+    if (!f || !m) {
+      std::cerr << "hmt sweep: " << csv_path << ": cannot write the file\n";
+      return kExitFailure;
+    }
+  }
+  std::ofstream f(csv_path, std::ios::app);
+  const int n = vars.n_free();
+  const std::int64_t total = plan->size();
+  constexpr std::int64_t kChunk = 256;
+  std::vector<double> z(static_cast<std::size_t>(n)), x(static_cast<std::size_t>(kChunk * n));
+  const std::atomic<bool>* cancel = interrupt_flag();
+  std::int64_t done = start;
+  while (done < total) {
+    if (cancel && cancel->load()) break;
+    const std::int64_t m = std::min(kChunk, total - done);
+    for (std::int64_t i = 0; i < m; ++i) {
+      plan->point(done + i, z.data());
+      const std::vector<double> xi = vars.from_unit(z);
+      std::copy(xi.begin(), xi.end(), x.begin() + std::ptrdiff_t(i * n));
+    }
+    std::vector<design::Evaluation> e;
+    try {
+      e = ev->evaluate_batch(x.data(), int(m), a.threads);
+    } catch (const std::exception& ex) {
+      std::cerr << "hmt sweep: design " << done << ": " << one_line(ex.what()) << "\n";
+      return kExitFailure;
+    }
+    std::string rows;
+    for (std::int64_t i = 0; i < m; ++i) {
+      const design::Evaluation& r = e[std::size_t(i)];
+      rows += std::to_string(done + i);
+      for (int k = 0; k < n; ++k) rows += "," + number(x[std::size_t(i * n + k)]);
+      const double viol = r.solved ? r.max_violation() : std::numeric_limits<double>::quiet_NaN();
+      const bool feasible = r.solved && viol <= design::kFeasibilityTolerance;
+      rows += "," + (r.solved ? number(r.objective) : std::string()) + "," + (feasible ? "1" : "0") + "," + number(viol);
+      for (std::size_t c = 0; c < info.size(); ++c) rows += "," + (r.solved && c < r.value.size() ? number(r.value[c]) : std::string());
+      rows += "\n";
+    }
+    f << rows << std::flush;
+    if (!f) {
+      std::cerr << "hmt sweep: " << csv_path << ": cannot write the file\n";
+      return kExitFailure;
+    }
+    done += m;
+    if (!a.quiet) std::cerr << fmt::format("hmt sweep: {} of {} designs\n", done, total);
+  }
+  f.close();
+  out->add(csv_path);
+  // The summary from the whole file (a resumed sweep's rows included).
+  std::ifstream in(csv_path);
+  std::string line;
+  std::getline(in, line);
+  std::int64_t rows = 0, feasible = 0;
+  double best = std::numeric_limits<double>::infinity();
+  std::vector<double> best_x;
+  while (std::getline(in, line)) {
+    std::vector<std::string> c;
+    std::stringstream ls(line);
+    for (std::string s; std::getline(ls, s, ',');) c.push_back(s);
+    if (c.size() < std::size_t(n + 3)) continue;
+    ++rows;
+    if (c[std::size_t(n + 2)] != "1") continue;
+    ++feasible;
+    const double o = std::stod(c[std::size_t(n + 1)]);
+    if (o < best) {
+      best = o;
+      best_x.clear();
+      for (int k = 0; k < n; ++k) best_x.push_back(std::stod(c[std::size_t(k + 1)]));
+    }
+  }
+  nlohmann::json j = plan_json;
+  j["command"] = "sweep";
+  j["objective"] = ev->figure_names().front();
+  j["designs"] = rows;
+  j["feasible"] = feasible;
+  j["complete"] = rows == total;
+  if (!best_x.empty()) {
+    nlohmann::json d = nlohmann::json::object();
+    for (int k = 0; k < n; ++k) d[vars.vars[std::size_t(k)].name] = best_x[std::size_t(k)];
+    j["best"] = {{"objective", best}, {"design", d}};
+  }
+  if (!out->write(json_path, [&](std::ostream& s) { s << j.dump(1) << "\n"; })) return kExitFailure;
+  // The objective over two variables: feasible designs coloured by it, the others grey.
+  std::string why;
+  if (a.plot && n >= 2 && io::gnuplot_found(why)) {
+    int ix = 0, iy = 1;
+    if (!a.plot_vars.empty()) {
+      const auto comma = a.plot_vars.find(',');
+      const auto find = [&](const std::string& name) {
+        for (int k = 0; k < n; ++k)
+          if (vars.vars[std::size_t(k)].name == name) return k;
+        return -1;
+      };
+      ix = comma == std::string::npos ? -1 : find(a.plot_vars.substr(0, comma));
+      iy = comma == std::string::npos ? -1 : find(a.plot_vars.substr(comma + 1));
+      if (ix < 0 || iy < 0 || ix == iy) {
+        std::cerr << "hmt sweep: --plot-vars " << one_line(a.plot_vars) << ": give two free variables, NAME,NAME\n";
+        return kExitBadInput;
+      }
+    }
+    const std::string png = out->prefix() + "_sweep.png", gp_path = out->prefix() + "_sweep.gp";
+    std::ofstream gp(gp_path);
+    gp << "set datafile separator ','\nset datafile missing ''\nset terminal pngcairo size 900,700 font 'sans,11'\n"
+       << fmt::format("set output '{}'\nset title \"{} — {} designs ({})\" noenhanced\n", png, column(file.layout ? file.layout->name : file.problem.name),
+                      rows, a.method)
+       << fmt::format("set xlabel '{}' noenhanced\nset ylabel '{}' noenhanced\nset cblabel '{}' noenhanced\nset grid\nset palette rgbformulae 33,13,10\n",
+                      vars.vars[std::size_t(ix)].name, vars.vars[std::size_t(iy)].name, ev->figure_names().front())
+       << fmt::format("plot '{0}' every ::1 using {1}:(column({3}) == 0 ? column({2}) : NaN) with points pt 7 ps 0.5 lc rgb '#bbbbbb' title 'infeasible', \\\n"
+                      "     '{0}' every ::1 using {1}:(column({3}) == 1 ? column({2}) : NaN):(column({4})) with points pt 7 ps 0.7 palette title 'feasible'\n",
+                      csv_path, ix + 2, iy + 2, n + 3, n + 2);
+    gp.close();
+    if (io::run_gnuplot(gp_path, why)) out->add(png);
+    else if (!a.quiet) std::cerr << "hmt sweep: " << why << "\n";
+  } else if (a.plot && n >= 2 && !a.quiet) {
+    std::cerr << "hmt sweep: " << why << "\n";
+  }
+  if (a.format == "json") std::cout << j.dump(1) << "\n";
+  else if (!a.quiet) {
+    std::cout << fmt::format("hmt sweep — {}\n  {} designs ({}, seed {}), {} feasible{}\n", a.problem, rows, a.method, a.seed, feasible,
+                             rows == total ? "" : fmt::format(" (of {}: interrupted; --resume goes on)", total));
+    if (!best_x.empty()) {
+      std::cout << fmt::format("  best feasible: {} = {:.6g}\n", ev->figure_names().front(), best);
+      for (int k = 0; k < n; ++k) std::cout << fmt::format("    {:<28} {:.6g}\n", vars.vars[std::size_t(k)].name, best_x[std::size_t(k)]);
+    }
+    std::cout << "  wrote " << out->list() << "\n";
+  }
+  return rows == total ? 0 : kExitInterrupted;
+}
+
+}  // namespace
+
+std::function<int()> add_sweep(CLI::App& app) {
+  auto args = std::make_shared<SweepArgs>();
+  CLI::App* s = app.add_subcommand("sweep", "Evaluate a design problem's free variables over a grid, Latin hypercube or Sobol' points");
+  s->add_option("problem", args->problem, "Design problem TOML")->required();
+  s->add_option("--method", args->method, "grid, lhs or sobol")->check(CLI::IsMember({"grid", "lhs", "sobol"}));
+  s->add_option("--points", args->points, "Designs (a grid rounds down to k^d)")->check(CLI::Range(1LL, 100000000LL));
+  s->add_option("--seed", args->seed, "Seed of the Latin hypercube")->check(CLI::Range(0LL, 4294967295LL));
+  s->add_option("--out-dir", args->out_dir, "Folder for the outputs (created if missing)");
+  s->add_option("--format", args->format, "csv (always written) or json (also prints the summary)")->check(CLI::IsMember({"csv", "json"}));
+  s->add_option("--threads", args->threads, "Threads (0: all cores; the file does not depend on it)")->check(CLI::Range(0, 1024));
+  s->add_flag("--resume", args->resume, "Continue a sweep that was stopped, from its last complete row");
+  s->add_option("--plot-vars", args->plot_vars, "The plot's axes: NAME,NAME (default the first two free variables)");
+  s->add_flag("--no-plot{false}", args->plot, "Do not draw the plot");
+  s->add_flag("--quiet", args->quiet, "No progress on stderr; no report");
+  return [args] { return run_sweep(*args); };
+}
+
+}  // namespace hmt::cli
