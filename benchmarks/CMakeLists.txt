@@ -31,3 +31,10 @@ target_compile_definitions(topology PRIVATE HMT_PROBLEMS_DIR="${PROJECT_SOURCE_D
 if(HMT_BUILD_TESTS)
   add_test(NAME benchmark_topology_check COMMAND topology --check)
 endif()
+
+add_executable(sweep sweep.cpp)
+target_link_libraries(sweep PRIVATE hmt_io hmt_design hmt_core hmt_options)
+target_compile_definitions(sweep PRIVATE HMT_PROBLEMS_DIR="${PROJECT_SOURCE_DIR}/problems")
+if(HMT_BUILD_TESTS)
+  add_test(NAME benchmark_sweep_check COMMAND sweep --check)
+endif()
