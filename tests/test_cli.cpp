@@ -987,7 +987,8 @@ TEST_CASE("hmt steady on a [topology]: ranges by schedule and by best efficiency
 TEST_CASE("hmt optimise on layouts: shift targets with tooth counts, and the two-range tractor that meets 55 kN and 50 km/h", "[cli][topology][design]") {
   const fs::path out = temp_dir() / "layout_opt";
   const std::string dir = std::string(HMT_SOURCE_DIR) + "/problems/";
-  {
+  // Sanitizer builds: the search itself runs in test_layout_design.cpp; here the two smaller runs.
+  if (!kSanitized) {
     const Run r = hmt("optimise " + dir + "tractor_four_range_design.toml --format json --no-plot --quiet --threads 2 --out-dir " + out.string());
     INFO(r.out.substr(0, 3000));
     REQUIRE(r.code == 0);
