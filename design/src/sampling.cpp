@@ -47,7 +47,8 @@ SamplePlan::SamplePlan(SampleMethod method, int dims, std::int64_t n, std::uint6
     if (total > 1e9) throw std::invalid_argument("the grid has more than 10^9 points");
     n_ = std::int64_t(std::llround(total));
   } else if (method == SampleMethod::lhs) {
-    if (n > (std::int64_t(1) << 31)) throw std::invalid_argument("a Latin hypercube of more than 2^31 points");
+    // Its permutations are held in memory: 4 bytes per point and dimension.
+    if (n > 10'000'000) throw std::invalid_argument("a Latin hypercube of more than 10^7 points (use sobol for more)");
     perm_.resize(std::size_t(dims));
     for (int j = 0; j < dims; ++j) {
       std::vector<std::uint32_t>& p = perm_[std::size_t(j)];

@@ -352,11 +352,11 @@ std::optional<std::vector<std::string>> plot_steady(const SteadyProblem& p, cons
                     csv_path)
      << fmt::format("set output '{}'\n", power)
      << fmt::format("set title \"Power distribution — {}\" noenhanced\n", title)
-     << "set ylabel 'fraction of input power'\nset yrange [*:*]\n"
-     << fmt::format("plot '{0}' using (column('v_kmh')):(column('P_h')/column('P_in')) with lines lw 2 title 'P_h/P_{{in}}', \\\n"
-                    "     '{0}' using (column('v_kmh')):(column('P_h_ratio_ideal')) with lines lw 1 dt 3 title 'P_h/P_{{in}} lossless', \\\n"
-                    "     '{0}' using (column('v_kmh')):(column('P_m')/column('P_in')) with lines lw 2 title 'P_m/P_{{in}}', \\\n"
-                    "     '{0}' using (column('v_kmh')):(column('eta')) with lines lw 2 dt 2 title 'η'\n",
+     << "set ylabel 'fraction of input power (feasible points)'\nset yrange [*:*]\n"
+     << fmt::format("plot '{0}' using (column('v_kmh')):(ok(column('P_h')/column('P_in'))) with lines lw 2 title 'P_h/P_{{in}}', \\\n"
+                    "     '{0}' using (column('v_kmh')):(ok(column('P_h_ratio_ideal'))) with lines lw 1 dt 3 title 'P_h/P_{{in}} lossless', \\\n"
+                    "     '{0}' using (column('v_kmh')):(ok(column('P_m')/column('P_in'))) with lines lw 2 title 'P_m/P_{{in}}', \\\n"
+                    "     '{0}' using (column('v_kmh')):(ok(column('eta'))) with lines lw 2 dt 2 title 'η'\n",
                     csv_path);
   gp.close();
   if (!run_gnuplot(script, why)) return std::nullopt;

@@ -24,7 +24,7 @@ inline constexpr int kMaxSobolDimensions = 12;
 class SamplePlan {
  public:
   // n points in d dimensions; throws std::invalid_argument for d < 1, n < 1, sobol beyond
-  // kMaxSobolDimensions, a grid of more than 10⁹ points.
+  // kMaxSobolDimensions, a grid of more than 10⁹ points, a Latin hypercube of more than 10⁷.
   SamplePlan(SampleMethod method, int dims, std::int64_t n, std::uint64_t seed);
   std::int64_t size() const { return n_; }  // the grid rounds n down to k^d
   int dims() const { return d_; }
