@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <limits>
 #include <optional>
 
 #include <fmt/format.h>
@@ -487,7 +488,7 @@ int run_optimise(const OptimiseArgs& a) {
     auto& fr = base_problem.space.free;
     fr.erase(std::remove(fr.begin(), fr.end(), design::kPlanetaryRatio), fr.end());
   }
-  const design::DutyEvaluator ev_base(base_problem, base_problem.objective);
+  const design::DutyEvaluator ev_base(base_problem, base_problem.objective, std::nullopt, false);  // the exact model, as the optimum
   const std::vector<double> x_base = base_problem.space.base_point();
   const design::Evaluation base = ev_base.evaluate(x_base.data(), false);
   design::RunResult r;
@@ -512,7 +513,22 @@ int run_optimise(const OptimiseArgs& a) {
     std::cerr << "hmt optimise: " << e.what() << "\n";
     return kExitBadInput;
   }
-  const design::DutyEvaluator ev(p, p.objective);
+  // The exact-model optimum from the smoothed one; the smoothed objective is kept beside it.
+  std::optional<design::ExactOptimum> exact_opt;
+  const double smoothed_objective = r.eval.solved ? r.eval.objective : std::numeric_limits<double>::quiet_NaN();
+  if (r.eval.solved && r.x.size() == std::size_t(p.space.n_free()) &&
+      (r.is_success() || r.status == design::RunStatus::max_evaluations || r.status == design::RunStatus::solver_failure)) {
+    exact_opt = design::exact_optimum(p, r, spec);
+    const design::DutyEvaluator exact_ev(p, p.objective, std::nullopt, false);
+    r.x = exact_opt->x;
+    r.eval = exact_opt->eval;
+    r.constraints = design::constraint_report(exact_ev, r.eval);
+    if (!(r.eval.solved && r.eval.max_violation() <= design::kFeasibilityTolerance)) {
+      r.status = design::RunStatus::infeasible;  // the smoothed optimum does not hold on the exact model
+      r.diagnosis.push_back("the smoothed optimum violates the exact model's constraints, and the exact polish found no feasible design");
+    }
+  }
+  const design::DutyEvaluator ev(p, p.objective, std::nullopt, !exact_opt);
   std::vector<std::string> pngs;
   std::string why;
   const bool failed = r.status == design::RunStatus::evaluation_error;
@@ -527,10 +543,16 @@ int run_optimise(const OptimiseArgs& a) {
   j["objective_kind"] = p.objective == design::Objective::loss ? "loss_kW" : p.objective == design::Objective::size ? "size_cm3" : "weighted";
   j["baseline_objective"] = base.solved ? nlohmann::json(base.objective) : nlohmann::json(nullptr);
   j["baseline_feasible"] = base_ok;
-  // The same design on the exact (unsmoothed) model.
+  // objective: the exact model's (the polished design); objective_smoothed: the smoothed run's.
   const design::DutyEvaluator exact(p, p.objective, std::nullopt, false);
   const design::Evaluation ex = failed ? design::Evaluation{} : exact.evaluate(r.x.data(), false);
   j["objective_exact_model"] = ex.solved ? nlohmann::json(ex.objective) : nlohmann::json(nullptr);
+  j["objective_smoothed"] = number_or_null(smoothed_objective);
+  if (exact_opt)
+    j["exact_model"] = {{"moved", exact_opt->moved},
+                        {"smoothed_optimum_exact_objective", number_or_null(exact_opt->start_exact_objective)},
+                        {"polish_status", design::to_string(exact_opt->polish_status)},
+                        {"kinks", exact_opt->kinks}};
   j["baseline_design"] = design_json(base_problem, x_base);
   if (teeth) {
     j["design"]["sun_teeth"] = teeth->sun;
@@ -596,7 +618,14 @@ int run_optimise(const OptimiseArgs& a) {
   }
   if (r.eval.solved && base.solved && base.objective != 0)
     std::cout << fmt::format("             {:+.1f} % against the base design\n", 100.0 * (r.eval.objective / base.objective - 1.0));
-  if (ex.solved) std::cout << fmt::format("             {:.4f} on the exact (unsmoothed) model\n", ex.objective);
+  if (exact_opt) {
+    std::cout << fmt::format("             on the exact model; the smoothed optimum {:.4f} ({:.4f} on the exact model){}\n",
+                             smoothed_objective, exact_opt->start_exact_objective,
+                             exact_opt->moved ? ", polished from there" : "");
+    for (const auto& k : exact_opt->kinks) std::cout << "             on a kink of the exact model: " << k << "\n";
+  } else if (ex.solved) {
+    std::cout << fmt::format("             {:.4f} on the exact (unsmoothed) model\n", ex.objective);
+  }
   std::cout << "\n  parameter                    base       optimum   bounds\n";
   const auto vb = base_problem.space.values(x_base.data()), vo = p.space.values(r.x.data());
   for (int k = 0; k < design::kParameters; ++k) {

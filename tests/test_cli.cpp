@@ -450,7 +450,8 @@ std::string variant_design(const std::string& from, const std::string& to) { ret
 
 TEST_CASE("hmt optimise writes the JSON contract, and Ipopt and NLopt agree", "[cli][design]") {
   const fs::path f = write("design.toml", kDesign);
-  double objective[2];
+  double objective[2], smoothed[2];
+  bool kinks[2] = {false, false};
   int k = 0;
   for (const char* solver : {"ipopt", "nlopt:LD_SLSQP"}) {
     const Run r = hmt("optimise " + f.string() + " --solver " + solver + " --seed 3 --starts 2 --format json --quiet --no-plot --out-dir " +
@@ -471,9 +472,17 @@ TEST_CASE("hmt optimise writes the JSON contract, and Ipopt and NLopt agree", "[
       CHECK(c["satisfied"] == true);
     }
     CHECK(j["objective"].get<double>() <= j["baseline_objective"].get<double>() + 1e-9);
+    // objective is the exact model's optimum, polished from the smoothed one: no worse there.
+    CHECK(j["objective"].get<double>() <= j["exact_model"]["smoothed_optimum_exact_objective"].get<double>() * (1 + 1e-12));
+    CHECK(j["objective_exact_model"] == j["objective"]);
+    kinks[k] = !j["exact_model"]["kinks"].empty();
+    smoothed[k] = j["objective_smoothed"].get<double>();
     objective[k++] = j["objective"].get<double>();
   }
-  CHECK(objective[0] == Approx(objective[1]).epsilon(1e-5));
+  CHECK(smoothed[0] == Approx(smoothed[1]).epsilon(1e-5));
+  // On the exact model the solvers agree as closely where the optimum is smooth; on a kink
+  // (reported) the exact optimum is not unique to first order: 1e-3.
+  CHECK(objective[0] == Approx(objective[1]).epsilon(kinks[0] || kinks[1] ? 1e-3 : 1e-5));
 }
 
 TEST_CASE("hmt optimise: infeasible problems are diagnosed with exit 3, bad files with exit 2", "[cli][design][errors]") {
@@ -527,7 +536,8 @@ TEST_CASE("Every shipped design problem: Ipopt and NLopt reach the same optimum,
     // Sanitizer builds: two of them (the same code paths).
     if (kSanitized && name != "thesis_output_coupled_design.toml" && name != "wheel_loader_design.toml") continue;
     ++n;
-    double obj[2];
+    double obj[2], smoothed[2];
+    bool kinked = false;
     for (int k = 0; k < 2; ++k) {
       const Run r = hmt("optimise " + e.path().string() + " --solver " + (k ? "nlopt" : "ipopt") +
                         " --format json --quiet --no-plot --out-dir " + (temp_dir() / "shipped").string());
@@ -536,11 +546,20 @@ TEST_CASE("Every shipped design problem: Ipopt and NLopt reach the same optimum,
       const nlohmann::json j = nlohmann::json::parse(r.out);
       CHECK(j["status"] == "success");
       obj[k] = j["objective"].get<double>();
+      // Duty designs: the exact model's optimum, polished from the smoothed one (cycle designs
+      // run the model their file states, without a smoothed stand-in).
+      smoothed[k] = j.contains("objective_smoothed") ? j["objective_smoothed"].get<double>() : obj[k];
+      if (j.contains("exact_model")) {
+        kinked = kinked || !j["exact_model"]["kinks"].empty();
+        CHECK(obj[k] <= j["exact_model"]["smoothed_optimum_exact_objective"].get<double>() * (1 + 1e-12));
+      }
       // Never worse than the base design (which may itself violate a requirement).
       if (!j["baseline_objective"].is_null()) CHECK(obj[k] <= j["baseline_objective"].get<double>() * (1 + 1e-9));
     }
     INFO(name);
-    CHECK(obj[0] == Approx(obj[1]).epsilon(1e-4));  // stated tolerance: 1e-4 relative
+    CHECK(smoothed[0] == Approx(smoothed[1]).epsilon(1e-4));  // stated tolerance: 1e-4 relative
+    // The exact model's optimum: as close where it is smooth; on a reported kink 1e-3.
+    CHECK(obj[0] == Approx(obj[1]).epsilon(kinked ? 1e-3 : 1e-4));
   }
   CHECK(n >= (kSanitized ? 2 : 6));
 }

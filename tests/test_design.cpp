@@ -395,3 +395,27 @@ TEST_CASE("Every start keeps its status, message and the backend's own status", 
     CHECK(r.starts[std::size_t(r.best_start)].status == RunStatus::success);
   }
 }
+
+TEST_CASE("The exact-model optimum: feasible on the exact model and no worse there than the smoothed optimum", "[design][exact]") {
+  // Problems built here, and the shipped thesis design.
+  std::vector<DesignProblem> problems;
+  for (const std::vector<int>& f : {std::vector<int>{1, 4}, std::vector<int>{1, 2}, std::vector<int>{2, 3, 4}}) problems.push_back(make_problem(true, f));
+  const io::DesignFile shipped = io::load_design_problem(std::string(HMT_SOURCE_DIR) + "/problems/thesis_output_coupled_design.toml");
+  problems.push_back(shipped.problem);
+  int moved = 0;
+  for (const DesignProblem& p : problems) {
+    SolverSpec spec;
+    spec.solver = SolverChoice::parse("ipopt");
+    const RunResult r = optimise(DutyEvaluator(p, p.objective), p.space, spec);
+    REQUIRE(r.is_success());
+    const ExactOptimum e = exact_optimum(p, r, spec);
+    REQUIRE(e.eval.solved);
+    CHECK(e.eval.max_violation() <= kFeasibilityTolerance);
+    CHECK(e.eval.objective <= e.start_exact_objective * (1 + 1e-12));
+    // Its evaluation is the exact model's at its design.
+    const Evaluation again = DutyEvaluator(p, p.objective, std::nullopt, false).evaluate(e.x.data(), false);
+    CHECK(again.objective == e.eval.objective);
+    moved += e.moved;
+  }
+  CHECK(moved >= 1);  // the smoothed optimum is not the exact one
+}

@@ -10,6 +10,8 @@
 #include <IpIpoptApplication.hpp>
 #include <IpTNLP.hpp>
 #include <fmt/format.h>
+
+#include "hmt/units.hpp"
 #include <nlopt.hpp>
 
 #include "hmt/options.hpp"
@@ -432,6 +434,44 @@ Attempt polish(Scaled& f, const std::vector<double>& z, const SolverSpec& spec_i
 }
 
 }  // namespace
+
+ExactOptimum exact_optimum(const DesignProblem& p, const RunResult& smoothed, const SolverSpec& spec) {
+  const DutyEvaluator exact(p, p.objective, std::nullopt, false);
+  ExactOptimum out;
+  out.x = smoothed.x;
+  out.smoothed_objective = smoothed.eval.objective;
+  out.eval = exact.evaluate(out.x.data(), false);
+  out.start_exact_objective = out.eval.solved ? out.eval.objective : std::numeric_limits<double>::quiet_NaN();
+  if (out.x.size() != std::size_t(p.space.n_free()) || !out.eval.solved) return out;
+  SolverSpec s = spec;
+  s.starts = 1;
+  s.progress = nullptr;
+  s.tolerance = std::min(spec.tolerance, 1e-10);
+  // SLSQP first (gradients), then COBYLA from the best so far: where the exact model has a
+  // kink near the optimum SLSQP may stop, and COBYLA does not need the gradient there.
+  for (const char* algorithm : {"nlopt:LD_SLSQP", "nlopt:LN_COBYLA"}) {
+    s.solver = SolverChoice::parse(algorithm);
+    s.start = out.x;
+    const RunResult r = optimise(exact, p.space, s);
+    if (out.polish_status != RunStatus::success) out.polish_status = r.status;
+    const bool feasible = r.eval.solved && r.eval.max_violation() <= kFeasibilityTolerance;
+    const bool now_feasible = out.eval.max_violation() <= kFeasibilityTolerance;
+    if (feasible && (!now_feasible || r.eval.objective < out.eval.objective)) {
+      out.x = r.x;
+      out.eval = r.eval;
+      out.moved = true;
+    }
+  }
+  const std::vector<OperatingPoint<double>> pts = exact.points(out.x.data());
+  const double w_kink = design_solver_options().sign_smoothing.omega;
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    const OperatingPoint<double>& op = pts[i];
+    if (std::abs(op.omega_1) < w_kink) out.kinks.push_back(fmt::format("point {}: unit 1 within {:.0f} rpm of rest (lockup)", i, w_kink / units::rpm));
+    if (std::abs(op.omega_2) < w_kink) out.kinks.push_back(fmt::format("point {}: unit 2 within {:.0f} rpm of rest", i, w_kink / units::rpm));
+    if (std::abs(std::abs(op.s) - 1.0) < 0.01) out.kinks.push_back(fmt::format("point {}: at the control law's corner (|s| = {:.4f})", i, std::abs(op.s)));
+  }
+  return out;
+}
 
 std::vector<ConstraintResult> constraint_report(const Evaluator& ev, const Evaluation& e) {
   std::vector<ConstraintResult> out;

@@ -126,6 +126,23 @@ RunResult optimise(const Evaluator& ev, const DesignSpace& space, const SolverSp
 
 std::vector<ConstraintResult> constraint_report(const Evaluator& ev, const Evaluation& e);
 
+// The exact-model optimum of a duty design from its smoothed optimum (the smoothing of
+// evaluator.hpp is a means, not the answer): SLSQP on the exact model (exact Jet gradients
+// where it is smooth) from the smoothed optimum, kept when it is feasible on the exact model
+// and no worse there than the smoothed optimum. `kinks` says where the result sits on a kink
+// of the exact model (a unit within the smoothing width of rest — lockup —, or a duty point at
+// the control law's corner |s| = 1), where first-order conditions do not apply.
+struct ExactOptimum {
+  std::vector<double> x;
+  Evaluation eval;                   // on the exact model
+  double smoothed_objective = 0;     // the smoothed run's optimum
+  double start_exact_objective = 0;  // that optimum on the exact model
+  bool moved = false;                // the polish improved it
+  RunStatus polish_status = RunStatus::solver_failure;
+  std::vector<std::string> kinks;
+};
+ExactOptimum exact_optimum(const DesignProblem& p, const RunResult& smoothed, const SolverSpec& spec);
+
 // Pareto front of duty loss against installed size V_1 + V_2 by the ε-constraint
 // method: the smallest feasible size, the loss optimum, and points − 2 sizes evenly
 // between, each minimising loss under V_1 + V_2 ≤ size (warm-started from its neighbour).
