@@ -7,11 +7,9 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
-#include <memory>
 #include <string>
 #include <vector>
 
-#include "hmt/design/layout_design.hpp"
 #include "hmt/design/sampling.hpp"
 #include "hmt/io/design_problem.hpp"
 
@@ -35,18 +33,9 @@ int main(int argc, char** argv) {
   std::printf("%-40s %4s %8s %14s %14s %10s\n", "problem", "free", "feasible", "1 thread /s", "2 threads /s", "scaling");
   for (const char* name : {"thesis_output_coupled_design", "tractor_output_coupled_design", "city_bus_design", "tractor_two_range_design"}) {
     const io::DesignFile f = io::load_design_problem(std::string(HMT_PROBLEMS_DIR) + "/" + name + ".toml");
-    std::unique_ptr<design::Evaluator> ev;
-    design::FreeVariables vars;
-    if (f.layout) {
-      std::vector<double> x0;
-      for (const auto& v : f.layout->vars) x0.push_back(v.var.start);
-      auto le = std::make_unique<design::LayoutEvaluator>(*f.layout, x0);
-      vars = le->variables();
-      ev = std::move(le);
-    } else {
-      ev = std::make_unique<design::DutyEvaluator>(f.problem, f.problem.objective, std::nullopt, false);
-      vars = f.problem.space.free_variables();
-    }
+    const io::ExactEvaluator exact = io::exact_evaluator(f);
+    const design::Evaluator* ev = exact.evaluator.get();
+    const design::FreeVariables& vars = exact.variables;
     const int d = vars.n_free();
     const design::SamplePlan plan(design::SampleMethod::sobol, d, n, 1);
     std::vector<double> x(std::size_t(n) * std::size_t(d)), z(static_cast<std::size_t>(d));

@@ -19,8 +19,6 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.hpp"
-#include "hmt/design/cycle_evaluator.hpp"
-#include "hmt/design/layout_design.hpp"
 #include "hmt/design/sampling.hpp"
 #include "hmt/io/design_problem.hpp"
 #include "hmt/io/gnuplot.hpp"
@@ -62,26 +60,15 @@ int run_sweep(const SweepArgs& a) {
     return kExitBadInput;
   }
   // The problem's evaluator on the exact model, and its free variables.
-  std::unique_ptr<design::Evaluator> ev;
-  design::FreeVariables vars;
+  io::ExactEvaluator exact;
   try {
-    if (file.layout) {
-      std::vector<double> x0;
-      for (const auto& v : file.layout->vars) x0.push_back(v.var.start);
-      auto le = std::make_unique<design::LayoutEvaluator>(*file.layout, x0);
-      vars = le->variables();
-      ev = std::move(le);
-    } else if (file.problem.cycle) {
-      ev = std::make_unique<design::CycleEvaluator>(file.problem, file.problem.objective);
-      vars = file.problem.space.free_variables();
-    } else {
-      ev = std::make_unique<design::DutyEvaluator>(file.problem, file.problem.objective, std::nullopt, false);
-      vars = file.problem.space.free_variables();
-    }
+    exact = io::exact_evaluator(file);
   } catch (const std::invalid_argument& e) {
     std::cerr << "hmt sweep: " << a.problem << ": " << e.what() << "\n";
     return kExitBadInput;
   }
+  const std::unique_ptr<design::Evaluator>& ev = exact.evaluator;
+  const design::FreeVariables& vars = exact.variables;
   if (vars.n_free() == 0) {
     std::cerr << "hmt sweep: " << a.problem << ": no free continuous variable to sweep (tooth counts are searched by hmt optimise)\n";
     return kExitBadInput;

@@ -268,29 +268,42 @@ template <class T> Evaluation LayoutEvaluator::kinematic(const T* x) const {
   return e;
 }
 
-Evaluation LayoutEvaluator::duty(const double* x) const {
+bool LayoutEvaluator::solve_points(const double* x, Topology& t, std::vector<std::pair<OperatingPoint<double>, std::string>>& out) const {
   const std::vector<double> all = all_values(x);
-  Evaluation e;
-  Topology t;
   RangeSet set;
   try {
     t = layout_with(p_, all.data());
     t.validate();
     set = range_set(t);
   } catch (const std::invalid_argument&) {
-    return e;  // not a layout: no solution
+    return false;  // not a layout: no solution
   }
   Transmission<double> u = p_.units;
   u.unit_1.displacement = t.D_1;
   u.unit_2.displacement = t.D_2;
-  double loss = 0, weight = 0;
-  std::vector<double> g_dp;
+  out.clear();
   for (const auto* pts : {&p_.duty, &p_.requirements})
     for (const DutyPoint& d : *pts) {
-      const double w_o = d.v * p_.final_drive / p_.wheel_radius, M_o = d.F * p_.wheel_radius / p_.final_drive;
       int r = -1;
-      const OperatingPoint<double> op = solve_chosen(set, p_.range_choice, u, d.omega_e > 0 ? d.omega_e : p_.omega_e, w_o,
-                                                     Load::output_torque, M_o, SolverOptions{}, &r);
+      const OperatingPoint<double> op = solve_chosen(set, p_.range_choice, u, d.omega_e > 0 ? d.omega_e : p_.omega_e,
+                                                     d.v * p_.final_drive / p_.wheel_radius, Load::output_torque,
+                                                     d.F * p_.wheel_radius / p_.final_drive, SolverOptions{}, &r);
+      out.push_back({op, r < 0 ? "" : set.names[std::size_t(r)]});
+    }
+  return true;
+}
+
+Evaluation LayoutEvaluator::duty(const double* x) const {
+  Evaluation e;
+  Topology t;
+  std::vector<std::pair<OperatingPoint<double>, std::string>> pts;
+  if (!solve_points(x, t, pts)) return e;
+  double loss = 0, weight = 0;
+  std::vector<double> g_dp;
+  std::size_t i = 0;
+  for (const auto* list : {&p_.duty, &p_.requirements})
+    for (const DutyPoint& d : *list) {
+      const OperatingPoint<double>& op = pts[i++].first;
       const int st = int(op.status);
       if (st & status::unsolved) return Evaluation{};
       loss += d.weight * (op.P_in - op.P_out);
@@ -314,32 +327,17 @@ Evaluation LayoutEvaluator::duty(const double* x) const {
   e.figures = {e.objective, e.loss_kW, e.size_cm3};
   // The kinematic constraints first (their order in info_), then Δp.
   const Evaluation k = kinematic(x);
-  std::vector<double> g = k.g, value = k.value, bound = k.bound;
-  g.insert(g.end(), g_dp.begin(), g_dp.end());
-  value.insert(value.end(), e.value.begin(), e.value.end());
-  bound.insert(bound.end(), e.bound.begin(), e.bound.end());
-  e.g = g;
-  e.value = value;
-  e.bound = bound;
+  e.g = k.g;
+  e.g.insert(e.g.end(), g_dp.begin(), g_dp.end());
+  e.value.insert(e.value.begin(), k.value.begin(), k.value.end());
+  e.bound.insert(e.bound.begin(), k.bound.begin(), k.bound.end());
   return e;
 }
 
 std::vector<std::pair<OperatingPoint<double>, std::string>> LayoutEvaluator::points(const double* x) const {
+  Topology t;
   std::vector<std::pair<OperatingPoint<double>, std::string>> out;
-  const std::vector<double> all = all_values(x);
-  const Topology t = layout_with(p_, all.data());
-  const RangeSet set = range_set(t);
-  Transmission<double> u = p_.units;
-  u.unit_1.displacement = t.D_1;
-  u.unit_2.displacement = t.D_2;
-  for (const auto* pts : {&p_.duty, &p_.requirements})
-    for (const DutyPoint& d : *pts) {
-      int r = -1;
-      const OperatingPoint<double> op = solve_chosen(set, p_.range_choice, u, d.omega_e > 0 ? d.omega_e : p_.omega_e,
-                                                     d.v * p_.final_drive / p_.wheel_radius, Load::output_torque,
-                                                     d.F * p_.wheel_radius / p_.final_drive, SolverOptions{}, &r);
-      out.push_back({op, r < 0 ? "" : set.names[std::size_t(r)]});
-    }
+  solve_points(x, t, out);
   return out;
 }
 

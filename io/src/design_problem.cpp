@@ -8,6 +8,7 @@
 #include <fmt/format.h>
 
 #include "hmt/csv.hpp"
+#include "hmt/design/cycle_evaluator.hpp"
 #include "hmt/io/csv_rows.hpp"
 #include "hmt/options.hpp"
 #include "hmt/design/optimise.hpp"
@@ -523,6 +524,24 @@ DesignFile parse_design_problem(const std::string& text, const std::string& path
   if (top.has("solver")) read_solver(top.table("solver"), f.solver);
   top.done();
   return f;
+}
+
+ExactEvaluator exact_evaluator(const DesignFile& f) {
+  ExactEvaluator e;
+  if (f.layout) {
+    std::vector<double> x0;
+    for (const auto& v : f.layout->vars) x0.push_back(v.var.start);
+    auto le = std::make_unique<design::LayoutEvaluator>(*f.layout, x0);
+    e.variables = le->variables();
+    e.evaluator = std::move(le);
+  } else if (f.problem.cycle) {
+    e.evaluator = std::make_unique<design::CycleEvaluator>(f.problem, f.problem.objective);
+    e.variables = f.problem.space.free_variables();
+  } else {
+    e.evaluator = std::make_unique<design::DutyEvaluator>(f.problem, f.problem.objective, std::nullopt, false);
+    e.variables = f.problem.space.free_variables();
+  }
+  return e;
 }
 
 DesignFile load_design_problem(const std::string& path) {

@@ -99,13 +99,17 @@ class LayoutEvaluator final : public Evaluator {
   ThreadSafety thread_safety() const override { return ThreadSafety::constant; }
   Evaluation evaluate(const double* x, bool derivatives) const override;
   FreeVariables variables() const;
-  // duty_loss: the solved duty and requirement points of a design with their ranges ("" unsolved).
+  // duty_loss: the solved duty and requirement points of a design with their ranges ("" unsolved;
+  // none when x makes no valid layout).
   std::vector<std::pair<OperatingPoint<double>, std::string>> points(const double* x) const;
   std::vector<double> all_values(const double* x) const;  // every variable, x in the free slots
 
  private:
   template <class T> Evaluation kinematic(const T* x) const;
   Evaluation duty(const double* x) const;
+  // The layout of x and its duty and requirement points, each in the range its choice picks;
+  // false when x makes no valid layout.
+  bool solve_points(const double* x, Topology& t, std::vector<std::pair<OperatingPoint<double>, std::string>>& out) const;
   const LayoutDesignProblem& p_;
   std::vector<double> fixed_;
   std::vector<int> free_;  // indices into p.vars

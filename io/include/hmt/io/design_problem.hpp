@@ -2,6 +2,7 @@
 // Design problem files (TOML) for `hmt optimise`. Format in README.md ("Design
 // problems"); validated like steady problems: one-line ProblemError naming file,
 // line, key and value.
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -32,6 +33,15 @@ struct DesignFile {
 };
 
 DesignFile load_design_problem(const std::string& path);
+
+// A design file's evaluator on its exact model (no smoothing) and the free variables it takes:
+// a layout's continuous variables (its tooth counts at their starts), a cycle or duty design's
+// free parameters. For sweeps. Throws std::invalid_argument from the evaluator's checks.
+struct ExactEvaluator {
+  std::unique_ptr<design::Evaluator> evaluator;
+  design::FreeVariables variables;
+};
+ExactEvaluator exact_evaluator(const DesignFile& f);
 
 // A duty CSV (columns v_kmh, F_kN and either weight or t_s — a trace: each sample weighs the
 // time to the next —, optional engine_rpm and label); `path` is for messages only.
