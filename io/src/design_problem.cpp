@@ -383,15 +383,8 @@ DesignFile parse_design_problem(const std::string& text, const std::string& path
     f.cycle = parse_cycle_problem(text, path, {"design", "objective", "requirements", "solver"});
     for (const char* k : {"engine", "inertia", "vehicle", "hydraulics", "simulation", "cycle", "source"}) top.skip(k);
   }
-  if (top.has("base")) {
-    const std::string base = top.string("base");
-    for (const char* k : {"circuit", "gears", "pump", "motor", "fluid", "engine", "limits"})
-      if (top.has(k)) top.fail(k, "give the machine either by base = \"...\" or in this file, not both");
-    try {
-      f.machine = load_steady_problem((dir / base).string());
-    } catch (const ProblemError& e) {
-      top.fail("base", e.what());
-    }
+  if (base_machine) {
+    f.machine = *base_machine;  // read and checked above
   } else if (cycle) {
     f.machine = f.cycle->machine;
     read_machine(top, f.machine, true);  // marks the machine's keys read (the cycle reader checked them)
