@@ -23,3 +23,13 @@ function(hmt_fuzz_instrument target)
     target_compile_options(${target} PRIVATE -fsanitize=fuzzer-no-link)
   endif()
 endfunction()
+
+# Precompiled third-party headers (Eigen, Ceres' Jet, JSON, TOML, CLI11, Catch2): parsing them
+# is half of a typical translation unit's compile time. The PCH is private to each target; the
+# installed headers' self-sufficiency is checked by the example project that builds against them.
+option(HMT_PCH "Precompile the heavy third-party headers of hmtkit's own targets" ON)
+function(hmt_precompile target)
+  if(HMT_PCH)
+    target_precompile_headers(${target} PRIVATE ${ARGN})
+  endif()
+endfunction()

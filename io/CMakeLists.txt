@@ -16,3 +16,4 @@ target_link_libraries(hmt_io
   PUBLIC hmt_core hmt_design nlohmann_json::nlohmann_json tomlplusplus::tomlplusplus
   PRIVATE fmt::fmt hmt_options)
 hmt_fuzz_instrument(hmt_io)
+hmt_precompile(hmt_io <vector> <string> <Eigen/Core> <nlohmann/json.hpp> <fmt/format.h> <toml++/toml.h>)

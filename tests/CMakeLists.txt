@@ -38,6 +38,9 @@ if(HMT_SANITIZE)
   target_compile_definitions(hmt_tests PRIVATE HMT_SANITIZED=1)
 endif()
 add_dependencies(hmt_tests hmt)
+hmt_precompile(hmt_tests <vector> <string> <Eigen/Core> <ceres/jet.h> <nlohmann/json.hpp> <catch2/catch.hpp>)
+# main.cpp defines CATCH_CONFIG_MAIN before it includes Catch.
+set_source_files_properties(main.cpp PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
 catch_discover_tests(hmt_tests)
 
 # The threaded tests alone (batch evaluation, thread pool, cancellation): what

@@ -2,9 +2,8 @@
 // finite differences (what Ipopt and Ceres will rely on).
 #include <catch2/catch.hpp>
 
-#include <ceres/jet.h>
-
 #include "helpers.hpp"
+#include "hmt/design/jet.hpp"
 
 using namespace hmt;
 using namespace hmt::test;
@@ -14,6 +13,7 @@ namespace {
 
 constexpr int kN = 6;  // k_p, k_2 (k_mp or k_m), k_hm, D_1, D_2, C_s
 using J = ceres::Jet<double, kN>;
+static_assert(std::is_same_v<J, design::Jet>, "the solves in design::Jet are compiled once, in hmt_design");
 
 template <class T>
 Transmission<T> make(const std::array<T, kN>& x, bool oc, const Fluid<double>& f) {

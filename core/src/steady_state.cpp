@@ -4,6 +4,13 @@
 
 namespace hmt {
 
+template OperatingPoint<double> solve_forward<double>(const Transmission<double>&, const double&, const double&,
+                                                      const double&, Load, const double&, const SolverOptions&);
+template OperatingPoint<double> solve_inverse<double>(const Transmission<double>&, const double&, const double&, Load,
+                                                      const double&, const SolverOptions&);
+template OperatingPoint<double> solve_inverse_from<double>(const Transmission<double>&, const double&, const double&, Load,
+                                                           const double&, const double&, const double&, const SolverOptions&);
+
 void SolverOptions::validate() const {
   require_option(max_iterations >= 1 && max_iterations <= 1000, "SolverOptions.max_iterations", max_iterations,
                  "must be 1 to 1000");

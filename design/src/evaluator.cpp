@@ -3,15 +3,13 @@
 #include <algorithm>
 #include <cmath>
 
-#include <ceres/jet.h>
 #include <fmt/format.h>
 
+#include "hmt/design/jet.hpp"
 #include "hmt/parallel.hpp"
 
 namespace hmt::design {
 namespace {
-
-using Jet = ceres::Jet<double, kMaxFree>;
 
 double value_of(double x) { return x; }
 double value_of(const Jet& x) { return x.a; }

@@ -432,4 +432,14 @@ OperatingPoint<T> solve_inverse_from(const Transmission<T>& t, const T& omega_e,
   return with_kernel(t, o, [&](const auto& k) { return k.inverse_from(omega_e, omega_o, load, target, s_guess, dp_guess); });
 }
 
+// The double solves are compiled once, in the core library (core/src/steady_state.cpp): each
+// instantiates a kernel for every circuit and pair of loss models, which callers need not repeat.
+extern template OperatingPoint<double> solve_forward<double>(const Transmission<double>&, const double&, const double&,
+                                                             const double&, Load, const double&, const SolverOptions&);
+extern template OperatingPoint<double> solve_inverse<double>(const Transmission<double>&, const double&, const double&, Load,
+                                                             const double&, const SolverOptions&);
+extern template OperatingPoint<double> solve_inverse_from<double>(const Transmission<double>&, const double&, const double&,
+                                                                  Load, const double&, const double&, const double&,
+                                                                  const SolverOptions&);
+
 }  // namespace hmt

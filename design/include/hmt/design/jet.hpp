@@ -1,0 +1,28 @@
+#pragma once
+// The design layer's gradient scalar: a value and its derivatives with respect to the free
+// variables (at most kMaxFree), forward mode. The evaluators' exact gradients are the Jets'
+// derivative parts, so they equal the scalar path's values to round-off.
+//
+// The scalar steady solves in this Jet are compiled once, in the design library
+// (design/src/jet.cpp): each instantiates a kernel for every circuit and pair of loss
+// models, which no caller needs to repeat. Including this header needs Ceres' headers.
+#include <ceres/jet.h>
+
+#include "hmt/design/design_space.hpp"
+#include "hmt/steady_state.hpp"
+
+namespace hmt::design {
+using Jet = ceres::Jet<double, kMaxFree>;
+}  // namespace hmt::design
+
+namespace hmt {
+extern template OperatingPoint<design::Jet> solve_forward<design::Jet>(const Transmission<design::Jet>&, const design::Jet&,
+                                                                       const design::Jet&, const design::Jet&, Load,
+                                                                       const design::Jet&, const SolverOptions&);
+extern template OperatingPoint<design::Jet> solve_inverse<design::Jet>(const Transmission<design::Jet>&, const design::Jet&,
+                                                                       const design::Jet&, Load, const design::Jet&,
+                                                                       const SolverOptions&);
+extern template OperatingPoint<design::Jet> solve_inverse_from<design::Jet>(
+    const Transmission<design::Jet>&, const design::Jet&, const design::Jet&, Load, const design::Jet&, const design::Jet&,
+    const design::Jet&, const SolverOptions&);
+}  // namespace hmt

@@ -1,0 +1,11 @@
+#include "hmt/design/jet.hpp"
+
+namespace hmt {
+using design::Jet;
+template OperatingPoint<Jet> solve_forward<Jet>(const Transmission<Jet>&, const Jet&, const Jet&, const Jet&, Load, const Jet&,
+                                                const SolverOptions&);
+template OperatingPoint<Jet> solve_inverse<Jet>(const Transmission<Jet>&, const Jet&, const Jet&, Load, const Jet&,
+                                                const SolverOptions&);
+template OperatingPoint<Jet> solve_inverse_from<Jet>(const Transmission<Jet>&, const Jet&, const Jet&, Load, const Jet&,
+                                                     const Jet&, const Jet&, const SolverOptions&);
+}  // namespace hmt
