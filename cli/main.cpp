@@ -9,6 +9,7 @@
 #include "hmt/fitting/solver_logging.hpp"
 #include "hmt/input_file.hpp"
 #include "hmt/options.hpp"
+#include "ranks.hpp"
 
 namespace hmt::cli {
 
@@ -29,7 +30,7 @@ std::uintmax_t input_size_limit() { return memory_budget() / 4; }
 int main(int argc, char** argv) {
   hmt::fitting::quiet_solver_logging();  // Ceres' glog output never reaches the terminal
   CLI::App app{"hmtkit: design of hydrostatic-mechanical power split CVTs", "hmt"};
-  app.set_version_flag("--version", std::string("hmt ") + HMT_VERSION);
+  app.set_version_flag("--version", std::string("hmt ") + HMT_VERSION + " (MPI: " + hmt::cli::mpi_support() + ")");
   app.require_subcommand(1);
   std::function<int()> run;
   const auto steady = hmt::cli::add_steady(app);
@@ -60,13 +61,25 @@ int main(int argc, char** argv) {
     std::cerr << "hmt: " << hmt::one_line(e.what()) << "\n";
     return hmt::cli::kExitBadInput;
   }
+  // Under mpirun: `hmt sweep` splits its designs over the ranks; any other command runs on
+  // rank 0 alone (the others wait), so that files are written once.
+  hmt::cli::Ranks& ranks = hmt::cli::Ranks::world();
+  const std::string command = app.get_subcommands().empty() ? "" : app.get_subcommands().front()->get_name();
+  if (ranks.size() > 1 && command != "sweep") {
+    if (ranks.root()) std::cerr << "hmt " << command << ": runs on MPI rank 0 only (" << ranks.size() << " ranks started; hmt sweep splits its work)\n";
+    else run = [] { return 0; };
+  }
+  const auto finish = [&](int code) {
+    ranks.finish();
+    return code;
+  };
   try {
-    return run ? run() : hmt::cli::kExitBadInput;
+    return finish(run ? run() : hmt::cli::kExitBadInput);
   } catch (const hmt::OptionError& e) {
     std::cerr << "hmt: " << hmt::one_line(e.what()) << "\n";
-    return hmt::cli::kExitBadInput;
+    return finish(hmt::cli::kExitBadInput);
   } catch (const std::exception& e) {
     std::cerr << "hmt: " << hmt::one_line(e.what()) << "\n";
-    return hmt::cli::kExitFailure;
+    return finish(hmt::cli::kExitFailure);
   }
 }

@@ -24,6 +24,7 @@
 #include "hmt/io/gnuplot.hpp"
 #include "interrupt.hpp"
 #include "outputs.hpp"
+#include "ranks.hpp"
 
 namespace hmt::cli {
 namespace {
@@ -49,51 +50,18 @@ std::string column(std::string s) {
   return s;
 }
 
+constexpr std::int64_t kChunk = 256;  // designs per rank between writes
+
 std::string number(double x) { return std::isfinite(x) ? fmt::format("{:.10g}", x) : ""; }
 
-int run_sweep(const SweepArgs& a) {
-  io::DesignFile file;
-  try {
-    file = io::load_design_problem(a.problem);
-  } catch (const io::ProblemError& e) {
-    std::cerr << "hmt sweep: " << e.what() << "\n";
-    return kExitBadInput;
-  }
-  // The problem's evaluator on the exact model, and its free variables.
-  io::ExactEvaluator exact;
-  try {
-    exact = io::exact_evaluator(file);
-  } catch (const std::invalid_argument& e) {
-    std::cerr << "hmt sweep: " << a.problem << ": " << e.what() << "\n";
-    return kExitBadInput;
-  }
-  const std::unique_ptr<design::Evaluator>& ev = exact.evaluator;
-  const design::FreeVariables& vars = exact.variables;
-  if (vars.n_free() == 0) {
-    std::cerr << "hmt sweep: " << a.problem << ": no free continuous variable to sweep (tooth counts are searched by hmt optimise)\n";
-    return kExitBadInput;
-  }
-  std::optional<design::SamplePlan> plan;
-  try {
-    plan.emplace(design::sample_method(a.method), vars.n_free(), std::int64_t(a.points), std::uint64_t(a.seed));
-  } catch (const std::invalid_argument& e) {
-    std::cerr << "hmt sweep: " << e.what() << "\n";
-    return kExitBadInput;
-  }
-  std::optional<Outputs> out = Outputs::open("sweep", a.out_dir, a.problem);
-  if (!out) return kExitFailure;
-  const std::string csv_path = out->prefix() + "_sweep.csv", json_path = out->prefix() + "_sweep.json";
-  const auto& info = ev->constraints();
-  std::string header = "index";
-  for (const auto& v : vars.vars) header += "," + column(v.name);
-  header += ",objective,feasible,max_violation";
-  for (const auto& c : info) header += "," + column(c.name + (c.unit.empty() ? "" : " [" + c.unit + "]"));
-  const nlohmann::json plan_json = {{"problem", a.problem}, {"method", a.method}, {"points", plan->size()}, {"seed", a.seed},
-                                    {"variables", [&] {
-                                       nlohmann::json v = nlohmann::json::array();
-                                       for (const auto& x : vars.vars) v.push_back({{"name", x.name}, {"min", x.lower}, {"max", x.upper}});
-                                       return v;
-                                     }()}};
+// Rank 0: the output folder and the CSV — new, with its header and plan, or, with --resume,
+// cut after its last complete row. Returns the first row to compute, or −(exit code).
+std::int64_t open_files(const SweepArgs& a, const nlohmann::json& plan_json, const std::string& header, std::optional<Outputs>& out,
+                        std::string& csv_path, std::string& json_path, std::ostream& err) {
+  out = Outputs::open("sweep", a.out_dir, a.problem);
+  if (!out) return -kExitFailure;
+  csv_path = out->prefix() + "_sweep.csv";
+  json_path = out->prefix() + "_sweep.json";
   // Resume: the rows already there, when the plan and the header are the same.
   std::int64_t start = 0;
   namespace fs = std::filesystem;
@@ -106,15 +74,15 @@ int run_sweep(const SweepArgs& a) {
       old = nullptr;
     }
     if (old != plan_json) {
-      std::cerr << "hmt sweep: --resume: " << csv_path << " was written by another sweep (method, points, seed or variables differ)\n";
-      return kExitBadInput;
+      err << "hmt sweep: --resume: " << csv_path << " was written by another sweep (method, points, seed or variables differ)\n";
+      return -kExitBadInput;
     }
     std::ifstream in(csv_path, std::ios::binary);
     std::string line;
     std::uintmax_t keep = 0;
     if (!std::getline(in, line) || line != header || in.eof()) {
-      std::cerr << "hmt sweep: --resume: " << csv_path << " has another header\n";
-      return kExitBadInput;
+      err << "hmt sweep: --resume: " << csv_path << " has another header\n";
+      return -kExitBadInput;
     }
     keep = line.size() + 1;
     while (std::getline(in, line)) {
@@ -131,51 +99,121 @@ int run_sweep(const SweepArgs& a) {
     std::ofstream m(out->prefix() + "_sweep.plan.json", std::ios::trunc);
     m << plan_json.dump(1) << "\n";
     if (!f || !m) {
-      std::cerr << "hmt sweep: " << csv_path << ": cannot write the file\n";
-      return kExitFailure;
+      err << "hmt sweep: " << csv_path << ": cannot write the file\n";
+      return -kExitFailure;
     }
   }
-  std::ofstream f(csv_path, std::ios::app);
+  return start;
+}
+
+int run_sweep(const SweepArgs& a) {
+  // Under mpirun every rank reads the problem and evaluates its share of each chunk; rank 0
+  // alone writes, reports and plots (ranks.hpp).
+  const Ranks& ranks = Ranks::world();
+  static std::ostream silent(nullptr);
+  std::ostream& err = ranks.root() ? std::cerr : silent;
+  io::DesignFile file;
+  try {
+    file = io::load_design_problem(a.problem);
+  } catch (const io::ProblemError& e) {
+    err << "hmt sweep: " << e.what() << "\n";
+    return kExitBadInput;
+  }
+  // The problem's evaluator on the exact model, and its free variables.
+  io::ExactEvaluator exact;
+  try {
+    exact = io::exact_evaluator(file);
+  } catch (const std::invalid_argument& e) {
+    err << "hmt sweep: " << a.problem << ": " << e.what() << "\n";
+    return kExitBadInput;
+  }
+  const std::unique_ptr<design::Evaluator>& ev = exact.evaluator;
+  const design::FreeVariables& vars = exact.variables;
+  if (vars.n_free() == 0) {
+    err << "hmt sweep: " << a.problem << ": no free continuous variable to sweep (tooth counts are searched by hmt optimise)\n";
+    return kExitBadInput;
+  }
+  std::optional<design::SamplePlan> plan;
+  try {
+    plan.emplace(design::sample_method(a.method), vars.n_free(), std::int64_t(a.points), std::uint64_t(a.seed));
+  } catch (const std::invalid_argument& e) {
+    err << "hmt sweep: " << e.what() << "\n";
+    return kExitBadInput;
+  }
+  const auto& info = ev->constraints();
+  std::string header = "index";
+  for (const auto& v : vars.vars) header += "," + column(v.name);
+  header += ",objective,feasible,max_violation";
+  for (const auto& c : info) header += "," + column(c.name + (c.unit.empty() ? "" : " [" + c.unit + "]"));
+  const nlohmann::json plan_json = {{"problem", a.problem}, {"method", a.method}, {"points", plan->size()}, {"seed", a.seed},
+                                    {"variables", [&] {
+                                       nlohmann::json v = nlohmann::json::array();
+                                       for (const auto& x : vars.vars) v.push_back({{"name", x.name}, {"min", x.lower}, {"max", x.upper}});
+                                       return v;
+                                     }()}};
+  // Rank 0 opens the files (resume: finds the rows already there) and tells the others where
+  // to start, or that it could not (start < 0: its exit code, negated).
+  std::optional<Outputs> out;
+  std::string csv_path, json_path;
+  std::int64_t start = 0;
+  if (ranks.root()) start = open_files(a, plan_json, header, out, csv_path, json_path, err);
+  ranks.broadcast(start);
+  if (start < 0) return int(-start);
+  std::ofstream f;
+  if (ranks.root()) f.open(csv_path, std::ios::app);
   const int n = vars.n_free();
   const std::int64_t total = plan->size();
-  constexpr std::int64_t kChunk = 256;
-  std::vector<double> z(static_cast<std::size_t>(n)), x(static_cast<std::size_t>(kChunk * n));
+  // A chunk is split over the ranks in blocks of whole lane groups, so that every design sits
+  // in the same group of kLanes as in one process (the cycle batch runs a group in lockstep).
+  const std::int64_t chunk = kChunk * ranks.size();
+  std::vector<double> z(static_cast<std::size_t>(n)), x(static_cast<std::size_t>(chunk * n));
   const std::atomic<bool>* cancel = interrupt_flag();
   std::int64_t done = start;
   while (done < total) {
-    if (cancel && cancel->load()) break;
-    const std::int64_t m = std::min(kChunk, total - done);
-    for (std::int64_t i = 0; i < m; ++i) {
+    if (ranks.any(cancel && cancel->load())) break;
+    const std::int64_t m = std::min(chunk, total - done);
+    const std::int64_t per = (m + ranks.size() - 1) / ranks.size();
+    const std::int64_t block = (per + kLanes - 1) / kLanes * kLanes;
+    const std::int64_t b = std::min(m, ranks.rank() * block), e = std::min(m, b + block);
+    for (std::int64_t i = b; i < e; ++i) {
       plan->point(done + i, z.data());
       const std::vector<double> xi = vars.from_unit(z);
-      std::copy(xi.begin(), xi.end(), x.begin() + std::ptrdiff_t(i * n));
+      std::copy(xi.begin(), xi.end(), x.begin() + std::ptrdiff_t((i - b) * n));
     }
-    std::vector<design::Evaluation> e;
+    std::vector<design::Evaluation> ev_rows;
+    bool failed = false;
     try {
-      e = ev->evaluate_batch(x.data(), int(m), a.threads);
+      if (e > b) ev_rows = ev->evaluate_batch(x.data(), int(e - b), a.threads);
     } catch (const std::exception& ex) {
-      std::cerr << "hmt sweep: design " << done << ": " << one_line(ex.what()) << "\n";
-      return kExitFailure;
+      std::cerr << "hmt sweep: design " << done + b << ": " << one_line(ex.what()) << "\n";
+      failed = true;
     }
+    if (ranks.any(failed)) return kExitFailure;
     std::string rows;
-    for (std::int64_t i = 0; i < m; ++i) {
-      const design::Evaluation& r = e[std::size_t(i)];
+    for (std::int64_t i = b; i < e; ++i) {
+      const design::Evaluation& r = ev_rows[std::size_t(i - b)];
       rows += std::to_string(done + i);
-      for (int k = 0; k < n; ++k) rows += "," + number(x[std::size_t(i * n + k)]);
+      for (int k = 0; k < n; ++k) rows += "," + number(x[std::size_t((i - b) * n + k)]);
       const double viol = r.solved ? r.max_violation() : std::numeric_limits<double>::quiet_NaN();
       const bool feasible = r.solved && viol <= design::kFeasibilityTolerance;
       rows += "," + (r.solved ? number(r.objective) : std::string()) + "," + (feasible ? "1" : "0") + "," + number(viol);
       for (std::size_t c = 0; c < info.size(); ++c) rows += "," + (r.solved && c < r.value.size() ? number(r.value[c]) : std::string());
       rows += "\n";
     }
-    f << rows << std::flush;
-    if (!f) {
-      std::cerr << "hmt sweep: " << csv_path << ": cannot write the file\n";
-      return kExitFailure;
+    rows = ranks.gather(rows);
+    bool write_failed = false;
+    if (ranks.root()) {
+      f << rows << std::flush;
+      if (!f) {
+        err << "hmt sweep: " << csv_path << ": cannot write the file\n";
+        write_failed = true;
+      }
     }
+    if (ranks.any(write_failed)) return kExitFailure;
     done += m;
-    if (!a.quiet) std::cerr << fmt::format("hmt sweep: {} of {} designs\n", done, total);
+    if (!a.quiet) err << fmt::format("hmt sweep: {} of {} designs\n", done, total);
   }
+  if (!ranks.root()) return done == total ? 0 : kExitInterrupted;
   f.close();
   out->add(csv_path);
   // The summary from the whole file (a resumed sweep's rows included).
@@ -226,7 +264,7 @@ int run_sweep(const SweepArgs& a) {
       ix = comma == std::string::npos ? -1 : find(a.plot_vars.substr(0, comma));
       iy = comma == std::string::npos ? -1 : find(a.plot_vars.substr(comma + 1));
       if (ix < 0 || iy < 0 || ix == iy) {
-        std::cerr << "hmt sweep: --plot-vars " << one_line(a.plot_vars) << ": give two free variables, NAME,NAME\n";
+        err << "hmt sweep: --plot-vars " << one_line(a.plot_vars) << ": give two free variables, NAME,NAME\n";
         return kExitBadInput;
       }
     }
@@ -242,9 +280,9 @@ int run_sweep(const SweepArgs& a) {
                       csv_path, ix + 2, iy + 2, n + 3, n + 2);
     gp.close();
     if (io::run_gnuplot(gp_path, why)) out->add(png);
-    else if (!a.quiet) std::cerr << "hmt sweep: " << why << "\n";
+    else if (!a.quiet) err << "hmt sweep: " << why << "\n";
   } else if (a.plot && n >= 2 && !a.quiet) {
-    std::cerr << "hmt sweep: " << why << "\n";
+    err << "hmt sweep: " << why << "\n";
   }
   if (a.format == "json") std::cout << j.dump(1) << "\n";
   else if (!a.quiet) {
@@ -254,6 +292,7 @@ int run_sweep(const SweepArgs& a) {
       std::cout << fmt::format("  best feasible: {} = {:.6g}\n", ev->figure_names().front(), best);
       for (int k = 0; k < n; ++k) std::cout << fmt::format("    {:<28} {:.6g}\n", vars.vars[std::size_t(k)].name, best_x[std::size_t(k)]);
     }
+    if (ranks.size() > 1) std::cout << fmt::format("  on {} MPI ranks × {} threads\n", ranks.size(), a.threads);
     std::cout << "  wrote " << out->list() << "\n";
   }
   return rows == total ? 0 : kExitInterrupted;

@@ -19,3 +19,10 @@ endforeach()
 add_library(hmt_sundials INTERFACE)
 target_include_directories(hmt_sundials SYSTEM INTERFACE ${SUNDIALS_INCLUDE_DIR})
 target_link_libraries(hmt_sundials INTERFACE ${SUNDIALS_LIBRARIES})
+
+# OpenMPI (libopenmpi-dev) for `mpirun -n N hmt sweep`; without it hmt runs as one process.
+find_package(MPI COMPONENTS CXX QUIET)
+option(HMT_MPI "Build hmt with MPI (design sweeps over ranks)" ${MPI_CXX_FOUND})
+if(HMT_MPI AND NOT MPI_CXX_FOUND)
+  message(FATAL_ERROR "HMT_MPI is ON but no MPI was found: install libopenmpi-dev (scripts/install-deps.sh)")
+endif()

@@ -1,6 +1,7 @@
 # Common compile settings for hmtkit's own targets.
 add_library(hmt_options INTERFACE)
-target_compile_options(hmt_options INTERFACE -Wall -Wextra -Wpedantic -Wno-unused-parameter)
+# -Wno-psabi: the lanes (64-byte vectors) never cross a boundary built for another instruction set.
+target_compile_options(hmt_options INTERFACE -Wall -Wextra -Wpedantic -Wno-unused-parameter -Wno-psabi)
 if(HMT_NATIVE)
   target_compile_options(hmt_options INTERFACE -march=native)
 endif()

@@ -12,13 +12,16 @@ add_library(hmt_core
   src/cycle_batch.cpp
   src/topology.cpp
   src/range_circuit.cpp)
-target_include_directories(hmt_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(hmt_core PUBLIC Eigen3::Eigen Threads::Threads PRIVATE hmt_options fmt::fmt)
+target_include_directories(hmt_core PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+                                           $<BUILD_INTERFACE:${HMT_GENERATED_INCLUDE_DIR}>)
+target_link_libraries(hmt_core PUBLIC Eigen3::Eigen Threads::Threads PRIVATE $<BUILD_INTERFACE:hmt_options> fmt::fmt)
 target_compile_features(hmt_core PUBLIC cxx_std_20)
 # sqrt on lanes vectorises only when it need not set errno.
 target_compile_options(hmt_core PUBLIC -fno-math-errno)
 if(HMT_NATIVE)
-  # Public: callers that inline the templated kernels must agree on the lane width.
+  # Public, and so in the installed package too: callers inline the templated kernels and pass
+  # lanes by value, so they must agree on the instruction set. A native package is for
+  # machines like this one; the default build is portable (docs/library.md).
   target_compile_options(hmt_core PUBLIC -march=native)
 endif()
 

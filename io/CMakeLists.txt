@@ -11,9 +11,9 @@ add_library(hmt_io
   src/csv_rows.cpp
   src/cycle_problem.cpp
   src/cycle_run.cpp)
-target_include_directories(hmt_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_include_directories(hmt_io PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(hmt_io
   PUBLIC hmt_core hmt_design nlohmann_json::nlohmann_json tomlplusplus::tomlplusplus
-  PRIVATE fmt::fmt hmt_options)
+  PRIVATE fmt::fmt $<BUILD_INTERFACE:hmt_options>)
 hmt_fuzz_instrument(hmt_io)
 hmt_precompile(hmt_io <vector> <string> <Eigen/Core> <nlohmann/json.hpp> <fmt/format.h> <toml++/toml.h>)

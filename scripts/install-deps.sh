@@ -4,6 +4,8 @@
 #   install-deps.sh               the build, the tests, the plots
 #   install-deps.sh --sanitizers  also clang 14 with its sanitizer runtimes and libFuzzer
 #                                 (scripts/sanitize.sh, scripts/fuzz.sh, scripts/tsan.sh; CI)
+# The Python module (pybind11, NumPy, pytest, pip's venv) and MPI (OpenMPI) are part of the
+# build and the tests.
 set -euo pipefail
 
 packages=(
@@ -11,6 +13,8 @@ packages=(
   libeigen3-dev libnlopt-cxx-dev coinor-libipopt-dev libceres-dev catch2
   libcli11-dev libtomlplusplus-dev nlohmann-json3-dev libfmt-dev libsundials-dev
   gnuplot-nox
+  pybind11-dev python3-dev python3-numpy python3-pytest python3-venv python3-pip python3-setuptools python3-wheel
+  libopenmpi-dev openmpi-bin
 )
 for arg in "$@"; do
   case "$arg" in

@@ -1140,3 +1140,60 @@ TEST_CASE("hmt sweep: the contract's columns, the same file on 1 and 2 threads, 
   CHECK(j["designs"] == 16);
   CHECK(j["complete"] == true);
 }
+
+// mpirun as root needs --allow-run-as-root; two ranks on a machine of two cores may need
+// --oversubscribe (threads count as slots in some OpenMPI settings).
+TEST_CASE("hmt sweep over 2 MPI ranks gives the same file as one process, and resumes", "[cli][sweep][mpi]") {
+  if (kSanitized) {
+    WARN("skipped: OpenMPI's own allocations are not ours to sanitize: the MPI runs are in the Release suite");
+    return;
+  }
+  if (hmt("--version").out.find("MPI: no") != std::string::npos) {
+    WARN("skipped: hmt was built without MPI");
+    return;
+  }
+  if (std::system("command -v mpirun >/dev/null 2>&1") != 0) {
+    WARN("skipped: mpirun is not installed (scripts/install-deps.sh brings openmpi-bin)");
+    return;
+  }
+  const std::string mpirun = "OMPI_MCA_rmaps_base_oversubscribe=1 mpirun -n 2 --allow-run-as-root --oversubscribe";
+  struct Case {
+    const char* problem;
+    const char* stem;
+    int points;
+  };
+  for (const Case& c : {Case{"thesis_output_coupled_design", "thesis_output_coupled_design", 700},
+                        Case{"wheel_loader_cycle_design", "wheel_loader_cycle_design", 21}}) {
+    INFO(c.problem);
+    const std::string problem = std::string(HMT_SOURCE_DIR) + "/problems/" + c.problem + ".toml";
+    const fs::path one = temp_dir() / (std::string("mpi1_") + c.stem), two = temp_dir() / (std::string("mpi2_") + c.stem);
+    const std::string args = " --method sobol --points " + std::to_string(c.points) + " --quiet --no-plot --out-dir ";
+    const Run r1 = hmt("sweep " + problem + args + one.string() + " --threads 1");
+    const Run r2 = hmt_env(mpirun, "sweep " + problem + args + two.string() + " --threads 1");
+    REQUIRE(r1.code == 0);
+    INFO(r2.out);
+    REQUIRE(r2.code == 0);
+    const std::string csv = std::string(c.stem) + "_sweep.csv";
+    const std::string full = read(one / csv);
+    CHECK(long(std::count(full.begin(), full.end(), '\n')) == c.points + 1);
+    CHECK(read(two / csv) == full);
+    CHECK(read(two / (std::string(c.stem) + "_sweep.json")) == read(one / (std::string(c.stem) + "_sweep.json")));
+    // Killed after some rows: two ranks with two threads each resume it to the same file.
+    std::size_t cut = 0;
+    for (int k = 0; k < c.points / 3; ++k) cut = full.find('\n', cut) + 1;
+    {
+      std::ofstream f(two / csv, std::ios::trunc);
+      f << full.substr(0, cut + 5);
+    }
+    const Run r3 = hmt_env(mpirun, "sweep " + problem + args + two.string() + " --threads 2 --resume");
+    INFO(r3.out);
+    REQUIRE(r3.code == 0);
+    CHECK(read(two / csv) == full);
+  }
+  // Another command under mpirun runs once, on rank 0.
+  const fs::path d = temp_dir() / "mpi_steady";
+  const Run s = hmt_env(mpirun, "steady " + std::string(HMT_SOURCE_DIR) + "/problems/thesis_output_coupled.toml --no-plot --out-dir " + d.string());
+  CHECK(s.code == 0);
+  CHECK(s.out.find("runs on MPI rank 0 only (2 ranks started") != std::string::npos);
+  CHECK(fs::exists(d / "thesis_output_coupled.csv"));
+}

@@ -12,12 +12,13 @@ namespace {
 using Eigen::Index;
 
 // Lanes i..i+m of a column; a short tail repeats its last point so that every lane holds a valid input.
-inline Lanes load_lanes(const Eigen::ArrayXd& a, Index i, Index m) {
-  if (m == kLanes) return Lanes::load(a.data() + i);
+inline Lanes load_lanes(const double* a, Index i, Index m) {
+  if (m == kLanes) return Lanes::load(a + i);
   Lanes x;
   for (Index j = 0; j < kLanes; ++j) x.set(int(j), a[i + std::min(j, m - 1)]);
   return x;
 }
+inline Lanes load_lanes(const Eigen::ArrayXd& a, Index i, Index m) { return load_lanes(a.data(), i, m); }
 
 inline void store_lanes(PointTable& out, const OperatingPoint<Lanes>& op, Index i, Index m) {
   for_each_field(
@@ -39,32 +40,44 @@ void require_length(const Eigen::ArrayXd& a, Index n, const char* name) {
                                 " rows, expected " + std::to_string(n));
 }
 
-void check(const ForwardBatch& in) {
+ForwardView view_of(const ForwardBatch& in) {
   const Index n = in.omega_e.size();
   require_length(in.eps_1, n, "eps_1");
   require_length(in.eps_2, n, "eps_2");
   require_length(in.target, n, "target");
+  return {in.load, n, in.omega_e.data(), in.eps_1.data(), in.eps_2.data(), in.target.data()};
 }
 
-void check(const InverseBatch& in) {
+InverseView view_of(const InverseBatch& in) {
   const Index n = in.omega_e.size();
   require_length(in.omega_o, n, "omega_o");
   require_length(in.target, n, "target");
+  return {in.load, n, in.omega_e.data(), in.omega_o.data(), in.target.data()};
+}
+
+void check(const ForwardView& in) {
+  if (in.n < 0 || (in.n > 0 && !(in.omega_e && in.eps_1 && in.eps_2 && in.target)))
+    throw std::invalid_argument("forward batch: a view needs n ≥ 0 and every input column");
+}
+
+void check(const InverseView& in) {
+  if (in.n < 0 || (in.n > 0 && !(in.omega_e && in.omega_o && in.target)))
+    throw std::invalid_argument("inverse batch: a view needs n ≥ 0 and every input column");
   if (in.load == Load::output_speed)
     throw std::invalid_argument("inverse batch: the output speed is given; load must be output_torque or engine_torque");
 }
 
-template <class K> OperatingPoint<Lanes> solve_lanes(const K& k, const ForwardBatch& in, Index i, Index m) {
+template <class K> OperatingPoint<Lanes> solve_lanes(const K& k, const ForwardView& in, Index i, Index m) {
   return k.forward(load_lanes(in.omega_e, i, m), load_lanes(in.eps_1, i, m), load_lanes(in.eps_2, i, m), in.load,
                    load_lanes(in.target, i, m));
 }
-template <class K> OperatingPoint<Lanes> solve_lanes(const K& k, const InverseBatch& in, Index i, Index m) {
+template <class K> OperatingPoint<Lanes> solve_lanes(const K& k, const InverseView& in, Index i, Index m) {
   return k.inverse(load_lanes(in.omega_e, i, m), load_lanes(in.omega_o, i, m), in.load, load_lanes(in.target, i, m));
 }
-template <class K> OperatingPoint<double> solve_one(const K& k, const ForwardBatch& in, Index i) {
+template <class K> OperatingPoint<double> solve_one(const K& k, const ForwardView& in, Index i) {
   return k.forward(in.omega_e[i], in.eps_1[i], in.eps_2[i], in.load, in.target[i]);
 }
-template <class K> OperatingPoint<double> solve_one(const K& k, const InverseBatch& in, Index i) {
+template <class K> OperatingPoint<double> solve_one(const K& k, const InverseView& in, Index i) {
   return k.inverse(in.omega_e[i], in.omega_o[i], in.load, in.target[i]);
 }
 
@@ -74,11 +87,11 @@ int batch_threads(Index n, const BatchOptions& o) {
   return std::max(1, std::min(resolve_threads(o.threads), int((std::size_t(n) + per - 1) / per)));
 }
 
-template <class Batch>
-bool run_batch(const Transmission<double>& t, const Batch& in, PointTable& out, const BatchOptions& o) {
+template <class View>
+bool run_batch(const Transmission<double>& t, const View& in, PointTable& out, const BatchOptions& o) {
   o.validate();
   check(in);
-  const Index n = in.omega_e.size();
+  const Index n = in.n;
   resize(out, n);
   const int threads = batch_threads(n, o);
   return with_kernel(t, o.solver, [&](const auto& k) {
@@ -94,11 +107,11 @@ bool run_batch(const Transmission<double>& t, const Batch& in, PointTable& out, 
   });
 }
 
-template <class Batch>
-void run_scalar(const Transmission<double>& t, const Batch& in, PointTable& out, const SolverOptions& o) {
+template <class View>
+void run_scalar(const Transmission<double>& t, const View& in, PointTable& out, const SolverOptions& o) {
   o.validate();
   check(in);
-  const Index n = in.omega_e.size();
+  const Index n = in.n;
   resize(out, n);
   with_kernel(t, o, [&](const auto& k) {
     for (Index i = 0; i < n; ++i) store_scalar(out, solve_one(k, in, i), i);
@@ -131,8 +144,8 @@ Transmission<Lanes> design_lanes(const Transmission<double>& base, const DesignB
 bool evaluate_designs(const Transmission<double>& base, const DesignBatch& designs, const ForwardBatch& points,
                       PointTable& out, const BatchOptions& o) {
   o.validate();
-  check(points);
-  const Index n = points.omega_e.size();
+  const ForwardView pts = view_of(points);
+  const Index n = pts.n;
   require_length(designs.k_p, n, "k_p");
   require_length(designs.k_2, n, "k_2");
   require_length(designs.k_hm, n, "k_hm");
@@ -147,7 +160,7 @@ bool evaluate_designs(const Transmission<double>& base, const DesignBatch& desig
           const Index m = std::min<Index>(kLanes, Index(e) - i);
           const Transmission<Lanes> t = design_lanes(base, designs, i, m);
           with_kernel(t, o.solver, [&](const auto& k) {
-            store_lanes(out, solve_lanes(k, points, i, m), i, m);
+            store_lanes(out, solve_lanes(k, pts, i, m), i, m);
             return 0;
           });
         }
@@ -166,9 +179,15 @@ OperatingPoint<double> row(const PointTable& table, Eigen::Index i) {
 }
 
 bool evaluate(const Transmission<double>& t, const ForwardBatch& in, PointTable& out, const BatchOptions& o) {
-  return run_batch(t, in, out, o);
+  return run_batch(t, view_of(in), out, o);
 }
 bool evaluate(const Transmission<double>& t, const InverseBatch& in, PointTable& out, const BatchOptions& o) {
+  return run_batch(t, view_of(in), out, o);
+}
+bool evaluate(const Transmission<double>& t, const ForwardView& in, PointTable& out, const BatchOptions& o) {
+  return run_batch(t, in, out, o);
+}
+bool evaluate(const Transmission<double>& t, const InverseView& in, PointTable& out, const BatchOptions& o) {
   return run_batch(t, in, out, o);
 }
 
@@ -178,10 +197,10 @@ void BatchOptions::validate() const {
   solver.validate();
 }
 void evaluate_scalar(const Transmission<double>& t, const ForwardBatch& in, PointTable& out, const SolverOptions& o) {
-  run_scalar(t, in, out, o);
+  run_scalar(t, view_of(in), out, o);
 }
 void evaluate_scalar(const Transmission<double>& t, const InverseBatch& in, PointTable& out, const SolverOptions& o) {
-  run_scalar(t, in, out, o);
+  run_scalar(t, view_of(in), out, o);
 }
 
 }  // namespace hmt

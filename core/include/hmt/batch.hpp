@@ -40,10 +40,25 @@ struct InverseBatch {
   Eigen::ArrayXd target;            // M_o or M_e [N·m]
 };
 
+// The same inputs as views of n values each in memory the caller owns (NumPy arrays, mapped
+// files): evaluated in place, without a copy.
+struct ForwardView {
+  Load load = Load::output_torque;
+  Eigen::Index n = 0;
+  const double *omega_e = nullptr, *eps_1 = nullptr, *eps_2 = nullptr, *target = nullptr;
+};
+struct InverseView {
+  Load load = Load::output_torque;
+  Eigen::Index n = 0;
+  const double *omega_e = nullptr, *omega_o = nullptr, *target = nullptr;
+};
+
 // Throws std::invalid_argument on mismatched input lengths, OptionError on invalid options.
 // Returns false when o.cancel stopped the evaluation (rows are then only partly filled).
 bool evaluate(const Transmission<double>& t, const ForwardBatch& in, PointTable& out, const BatchOptions& o = {});
 bool evaluate(const Transmission<double>& t, const InverseBatch& in, PointTable& out, const BatchOptions& o = {});
+bool evaluate(const Transmission<double>& t, const ForwardView& in, PointTable& out, const BatchOptions& o = {});
+bool evaluate(const Transmission<double>& t, const InverseView& in, PointTable& out, const BatchOptions& o = {});
 
 // Plain scalar loop over the same points (reference and benchmark baseline).
 void evaluate_scalar(const Transmission<double>& t, const ForwardBatch& in, PointTable& out, const SolverOptions& o = {});
