@@ -7,6 +7,8 @@
 #include <limits>
 #include <stdexcept>
 
+#include <Eigen/Dense>
+
 #include "helpers.hpp"
 #include "hmt/design/optimise.hpp"
 #include "hmt/planetary.hpp"
@@ -418,4 +420,142 @@ TEST_CASE("The exact-model optimum: feasible on the exact model and no worse the
     moved += e.moved;
   }
   CHECK(moved >= 1);  // the smoothed optimum is not the exact one
+}
+
+namespace {
+
+// Non-negative least squares, min ‖A λ − b‖ over λ ≥ 0 (Lawson–Hanson): the multipliers of the
+// active constraints and bounds. Columns that are dependent on the passive set are left at 0.
+Eigen::VectorXd nnls(const Eigen::MatrixXd& A, const Eigen::VectorXd& b) {
+  const Eigen::Index m = A.cols();
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(m);
+  std::vector<bool> passive(std::size_t(m), false);
+  for (int outer = 0; outer < 3 * int(m) + 10; ++outer) {
+    const Eigen::VectorXd w = A.transpose() * (b - A * x);
+    Eigen::Index best = -1;
+    for (Eigen::Index j = 0; j < m; ++j)
+      if (!passive[std::size_t(j)] && w[j] > 1e-14 && (best < 0 || w[j] > w[best])) best = j;
+    if (best < 0) break;
+    passive[std::size_t(best)] = true;
+    for (int inner = 0; inner < 3 * int(m) + 10; ++inner) {
+      std::vector<Eigen::Index> P;
+      for (Eigen::Index j = 0; j < m; ++j)
+        if (passive[std::size_t(j)]) P.push_back(j);
+      Eigen::MatrixXd AP(A.rows(), Eigen::Index(P.size()));
+      for (std::size_t k = 0; k < P.size(); ++k) AP.col(Eigen::Index(k)) = A.col(P[k]);
+      const Eigen::VectorXd zP = AP.completeOrthogonalDecomposition().solve(b);  // rank-revealing
+      bool feasible = true;
+      for (Eigen::Index k = 0; k < zP.size(); ++k) feasible = feasible && zP[k] > 0;
+      if (feasible) {
+        x.setZero();
+        for (std::size_t k = 0; k < P.size(); ++k) x[P[k]] = zP[Eigen::Index(k)];
+        break;
+      }
+      double alpha = 1;
+      for (std::size_t k = 0; k < P.size(); ++k)
+        if (zP[Eigen::Index(k)] <= 0) alpha = std::min(alpha, x[P[k]] / (x[P[k]] - zP[Eigen::Index(k)]));
+      for (std::size_t k = 0; k < P.size(); ++k) {
+        x[P[k]] += alpha * (zP[Eigen::Index(k)] - x[P[k]]);
+        if (x[P[k]] <= 1e-15) {
+          x[P[k]] = 0;
+          passive[std::size_t(P[k])] = false;
+        }
+      }
+    }
+  }
+  return x;
+}
+
+}  // namespace
+
+TEST_CASE("The exact-model optimum satisfies the first-order conditions of the exact model where it is smooth", "[design][exact]") {
+  // KKT in the solvers' scaled variables z ∈ [0, 1]: ∇f + Σ λ_j ∇g_j − Σ μ_lo e_i + Σ μ_hi e_i = 0
+  // with λ, μ ≥ 0 on the active constraints (g_j ≥ −kActiveTolerance) and bounds; the residual
+  // of the best such multipliers (NNLS) is the projected gradient.
+  std::vector<DesignProblem> problems;
+  for (const std::vector<int>& f : {std::vector<int>{1, 4}, std::vector<int>{1, 2}, std::vector<int>{2, 3, 4}}) problems.push_back(make_problem(true, f));
+  for (const char* name : {"thesis_output_coupled_design", "thesis_input_coupled_design", "tractor_output_coupled_design",
+                           "wheel_loader_design", "rice_transplanter_design", "city_bus_design"})
+    problems.push_back(io::load_design_problem(std::string(HMT_SOURCE_DIR) + "/problems/" + name + ".toml").problem);
+  int smooth = 0;
+  for (std::size_t k = 0; k < problems.size(); ++k) {
+    const DesignProblem& p = problems[k];
+    INFO("problem " << k);
+    SolverSpec spec;
+    spec.solver = SolverChoice::parse("ipopt");
+    const RunResult r = optimise(DutyEvaluator(p, p.objective), p.space, spec);
+    REQUIRE(r.is_success());
+    const ExactOptimum e = exact_optimum(p, r, spec);
+    REQUIRE(e.eval.solved);
+    if (!e.kinks.empty()) continue;  // first-order conditions do not apply on a kink
+    ++smooth;
+    const int n = p.space.n_free();
+    const Evaluation ev = DutyEvaluator(p, p.objective, std::nullopt, false).evaluate(e.x.data(), true);
+    REQUIRE(ev.d_objective.size() == std::size_t(n));
+    Eigen::VectorXd grad(n), z(n), width(n);
+    for (int i = 0; i < n; ++i) {
+      const Variable& v = p.space.vars[std::size_t(p.space.free[std::size_t(i)])];
+      width[i] = v.upper - v.lower;
+      z[i] = (e.x[std::size_t(i)] - v.lower) / width[i];
+      grad[i] = ev.d_objective[std::size_t(i)] * width[i];
+    }
+    std::vector<Eigen::VectorXd> cols;
+    for (std::size_t j = 0; j < ev.g.size(); ++j)
+      if (ev.g[j] >= -kActiveTolerance) {
+        Eigen::VectorXd c(n);
+        for (int i = 0; i < n; ++i) c[i] = ev.d_g[j * std::size_t(n) + std::size_t(i)] * width[i];
+        cols.push_back(c);
+      }
+    for (int i = 0; i < n; ++i) {
+      if (z[i] <= 1e-6) cols.push_back(-Eigen::VectorXd::Unit(n, i));
+      if (z[i] >= 1 - 1e-6) cols.push_back(Eigen::VectorXd::Unit(n, i));
+    }
+    Eigen::MatrixXd A(n, Eigen::Index(cols.size()));
+    for (std::size_t c = 0; c < cols.size(); ++c) A.col(Eigen::Index(c)) = cols[c];
+    const Eigen::VectorXd lambda = cols.empty() ? Eigen::VectorXd() : nnls(A, -grad);
+    const Eigen::VectorXd residual = cols.empty() ? grad : Eigen::VectorXd(grad + A * lambda);
+    const double scale = std::max(1.0, std::abs(ev.objective));
+    INFO("objective " << ev.objective << ", |grad| " << grad.lpNorm<Eigen::Infinity>() << ", active " << cols.size()
+                      << ", projected gradient " << residual.lpNorm<Eigen::Infinity>());
+    CHECK(residual.lpNorm<Eigen::Infinity>() <= 1e-6 * scale);
+  }
+  CHECK(smooth >= 2);  // measured: the thesis OC and wheel-loader designs, projected gradients 1e-12 and 7e-10
+}
+
+TEST_CASE("Every shipped design problem: the batch evaluation equals single evaluations on 1 and 2 threads", "[design][batch][problems]") {
+  namespace fs = std::filesystem;
+  int files = 0;
+  for (const auto& entry : fs::directory_iterator(std::string(HMT_SOURCE_DIR) + "/problems")) {
+    const std::string name = entry.path().filename().string();
+    if (entry.path().extension() != ".toml" || name.find("_design") == std::string::npos) continue;
+    INFO(name);
+    const io::DesignFile f = io::load_design_problem(entry.path().string());
+    const io::ExactEvaluator ex = io::exact_evaluator(f);
+    const Evaluator& ev = *ex.evaluator;
+    const int n = ev.n(), count = f.problem.cycle ? 9 : 12;  // a cycle batch of 9: one full lane group and a tail
+    if (n == 0) continue;
+    std::vector<double> xs;
+    test::Rng rng(17);
+    for (int d = 0; d < count; ++d)
+      for (const Variable& v : ex.variables.vars) xs.push_back(v.lower + (v.upper - v.lower) * rng.uniform(0.05, 0.95));
+    const std::vector<Evaluation> b1 = ev.evaluate_batch(xs.data(), count, 1), b2 = ev.evaluate_batch(xs.data(), count, 2);
+    ++files;
+    for (int d = 0; d < count; ++d) {
+      INFO("design " << d);
+      const Evaluation one = ev.evaluate(xs.data() + std::size_t(d * n), false);
+      REQUIRE(b1[std::size_t(d)].solved == one.solved);
+      REQUIRE(b2[std::size_t(d)].solved == one.solved);
+      if (!one.solved) continue;
+      // The cycle batch runs lanes in lockstep (its own step sequence): equal to round-off.
+      const double tol = f.problem.cycle ? 1e-9 * std::abs(one.objective) : 0.0;
+      CHECK(std::abs(b1[std::size_t(d)].objective - one.objective) <= tol);
+      CHECK(b2[std::size_t(d)].objective == b1[std::size_t(d)].objective);
+      REQUIRE(b1[std::size_t(d)].g.size() == one.g.size());
+      for (std::size_t j = 0; j < one.g.size(); ++j) {
+        CHECK(std::abs(b1[std::size_t(d)].g[j] - one.g[j]) <= (f.problem.cycle ? 1e-8 : 0.0));
+        CHECK(b2[std::size_t(d)].g[j] == b1[std::size_t(d)].g[j]);
+      }
+    }
+  }
+  CHECK(files >= 10);
 }
