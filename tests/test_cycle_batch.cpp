@@ -58,7 +58,7 @@ TEST_CASE("Cycle batch lanes equal single runs to round-off", "[dynamics][batch]
   const bool oc = GENERATE(true, false);
   const bool trace = GENERATE(false, true);
   if (!oc && trace) return;  // the input-coupled thesis machine cannot hold standstill (ε_1 = −2 at ε_2 = 1)
-  const std::vector<PowertrainSpec<double>> m = designs(oc, 11);  // one group of 8 and a tail of 3
+  const std::vector<PowertrainSpec<double>> m = designs(oc, 11);  // whole lane groups and a tail (8 + 3, 4·2 + 3, 2·5 + 1)
   const WorkCycle c = short_cycle(trace);
   const SimulationOptions o = test::options(0.01);
   const std::vector<SimulationResult<double>> batch = simulate_batch(m, c, o);
@@ -88,13 +88,14 @@ TEST_CASE("Cycle batch results do not depend on the thread count", "[dynamics][b
 
 TEST_CASE("Machines that differ beyond the transmission run alone, with the same results", "[dynamics][batch]") {
   std::vector<PowertrainSpec<double>> m = designs(true, 8);
-  m[3].vehicle.mass = 12000;  // not packable: the group runs one by one
+  m[1].vehicle.mass = 12000;  // not packable: the first group (of any lane width) runs one by one
   REQUIRE_FALSE(pack_lanes(std::vector<const PowertrainSpec<double>*>{&m[0], &m[1], &m[2], &m[3], &m[4], &m[5], &m[6], &m[7]}.data()));
   const WorkCycle c = short_cycle(false);
   const SimulationOptions o = test::options(0.01);
   const auto batch = simulate_batch(m, c, o);
-  for (std::size_t i = 0; i < m.size(); ++i) require_equal(batch[i], simulate(m[i], c, o), 0.0);
-  CHECK(batch[3].totals.E[energy::engine] != batch[2].totals.E[energy::engine]);
+  // The unpackable group equals single runs exactly; the other groups run in lanes (to round-off).
+  for (std::size_t i = 0; i < m.size(); ++i) require_equal(batch[i], simulate(m[i], c, o), i < std::size_t(kLanes) ? 0.0 : 1e-9);
+  CHECK(batch[1].totals.E[energy::engine] != batch[0].totals.E[energy::engine]);
 }
 
 TEST_CASE("Cycle batch input errors name the machine", "[dynamics][batch]") {

@@ -56,6 +56,6 @@ TEST_CASE("sgn, clamp and masks", "[num]") {
   CHECK(s[0] == -1.0);
   CHECK(s[hmt::kLanes - 1] == 1.0);
   CHECK(n::all(n::isfinite(x)));
-  x.set(3, std::numeric_limits<double>::quiet_NaN());
+  x.set(hmt::kLanes / 2, std::numeric_limits<double>::quiet_NaN());
   CHECK_FALSE(n::all(n::isfinite(x)));
 }

@@ -25,7 +25,17 @@ namespace hmt {
 #define HMT_INLINE_LAMBDA __attribute__((always_inline))
 #endif
 
+// Lanes per SIMD value: the widest vector of the instruction set compiled for (AVX-512: 8,
+// AVX: 4, else SSE2's 2). A portable build gets real SSE2 vectors, not 64-byte values split
+// into pieces, which ran slower than the scalar loop. Results do not depend on it (every lane
+// is evaluated as the double would be), except the cycle batch's lockstep groups.
+#if defined(__AVX512F__)
 inline constexpr int kLanes = 8;
+#elif defined(__AVX__)
+inline constexpr int kLanes = 4;
+#else
+inline constexpr int kLanes = 2;
+#endif
 
 // Lanes: kLanes doubles in one SIMD value (GCC/Clang vector extension; the compiler
 // maps it onto AVX-512, AVX or SSE registers). Only what the model code needs.
