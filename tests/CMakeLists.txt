@@ -38,6 +38,12 @@ if(HMT_SANITIZE)
   target_compile_definitions(hmt_tests PRIVATE HMT_SANITIZED=1)
 endif()
 add_dependencies(hmt_tests hmt)
+# The test sources at -O1 (CI time): the libraries and the `hmt` binary they test stay at the
+# build's level; what the tests instantiate themselves (Jets, lanes cases) is checked at -O1 here
+# and in the sanitizer builds alike.
+if(CMAKE_BUILD_TYPE STREQUAL "Release")
+  target_compile_options(hmt_tests PRIVATE -O1)
+endif()
 hmt_precompile(hmt_tests <vector> <string> <Eigen/Core> <ceres/jet.h> <nlohmann/json.hpp> <catch2/catch.hpp>)
 # main.cpp defines CATCH_CONFIG_MAIN before it includes Catch.
 set_source_files_properties(main.cpp PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
