@@ -51,7 +51,7 @@ int main(int argc, char** argv) {
   for (const auto& f : files) {
     const io::DesignFile file = io::load_design_problem(f.string());
     const design::DesignProblem& p = file.problem;
-    if (p.cycle) continue;  // designs on a work cycle: benchmarks/cycle
+    if (p.cycle || file.layout) continue;  // designs on a work cycle: benchmarks/cycle; layouts: benchmarks/topology
     const design::DutyEvaluator ev(p, p.objective);
     for (const std::string& s : solvers) {
       design::SolverSpec spec;
@@ -88,7 +88,9 @@ int main(int argc, char** argv) {
     const double dtg = std::chrono::duration<double>(Clock::now() - t0).count();
     rates.push_back({f.stem().string(), int(p.duty.size() + p.req.points.size()), n / dt, ng / dtg});
   }
-  std::printf("\n%-36s %7s %16s %22s\n", "whole-duty evaluations", "points", "objective /s", "with gradients /s");
-  for (const auto& r : rates) std::printf("%-36s %7d %16.0f %22.0f\n", r.name.c_str(), r.points, r.per_s, r.per_s_grad);
+  std::printf("\n%-36s %7s %16s %22s %16s\n", "whole-duty evaluations", "points", "objective /s", "with gradients /s",
+              "gradient cost");
+  for (const auto& r : rates)
+    std::printf("%-36s %7d %16.0f %22.0f %14.2f x\n", r.name.c_str(), r.points, r.per_s, r.per_s_grad, r.per_s / r.per_s_grad);
   return ok ? 0 : 1;
 }
