@@ -10,6 +10,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <iostream>
 #include <limits>
 #include <memory>
@@ -22,6 +23,7 @@
 #include "hmt/design/sampling.hpp"
 #include "hmt/io/design_problem.hpp"
 #include "hmt/io/gnuplot.hpp"
+#include "hmt/parallel.hpp"
 #include "interrupt.hpp"
 #include "outputs.hpp"
 #include "ranks.hpp"
@@ -52,7 +54,12 @@ std::string column(std::string s) {
 
 constexpr std::int64_t kChunk = 256;  // designs per rank between writes
 
-std::string number(double x) { return std::isfinite(x) ? fmt::format("{:.10g}", x) : ""; }
+
+// ",x" onto a row being built (no temporaries: a sweep's writing is its serial part).
+void append(std::string& row, double x) {
+  row += ',';
+  if (std::isfinite(x)) fmt::format_to(std::back_inserter(row), "{:.10g}", x);
+}
 
 // Rank 0: the output folder and the CSV — new, with its header and plan, or, with --resume,
 // cut after its last complete row. Returns the first row to compute, or −(exit code).
@@ -189,17 +196,31 @@ int run_sweep(const SweepArgs& a) {
       failed = true;
     }
     if (ranks.any(failed)) return kExitFailure;
+    // The rows are formatted over the threads too: for designs that evaluate in microseconds,
+    // writing the CSV is the larger part of a sweep.
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    std::vector<std::string> parts(std::size_t(e - b));
+    parallel_for(parts.size(), a.threads, 64, [&](std::size_t lo, std::size_t hi) {
+      for (std::size_t q = lo; q < hi; ++q) {
+        const design::Evaluation& r = ev_rows[q];
+        std::string& row = parts[q];
+        row.reserve(std::size_t(16 * (n + 4 + int(info.size()))));
+        fmt::format_to(std::back_inserter(row), "{}", done + b + std::int64_t(q));
+        for (int k = 0; k < n; ++k) append(row, x[q * std::size_t(n) + std::size_t(k)]);
+        const double viol = r.solved ? r.max_violation() : nan;
+        const bool feasible = r.solved && viol <= design::kFeasibilityTolerance;
+        append(row, r.solved ? r.objective : nan);
+        row += feasible ? ",1" : ",0";
+        append(row, viol);
+        for (std::size_t c = 0; c < info.size(); ++c) append(row, r.solved && c < r.value.size() ? r.value[c] : nan);
+        row += '\n';
+      }
+    });
     std::string rows;
-    for (std::int64_t i = b; i < e; ++i) {
-      const design::Evaluation& r = ev_rows[std::size_t(i - b)];
-      rows += std::to_string(done + i);
-      for (int k = 0; k < n; ++k) rows += "," + number(x[std::size_t((i - b) * n + k)]);
-      const double viol = r.solved ? r.max_violation() : std::numeric_limits<double>::quiet_NaN();
-      const bool feasible = r.solved && viol <= design::kFeasibilityTolerance;
-      rows += "," + (r.solved ? number(r.objective) : std::string()) + "," + (feasible ? "1" : "0") + "," + number(viol);
-      for (std::size_t c = 0; c < info.size(); ++c) rows += "," + (r.solved && c < r.value.size() ? number(r.value[c]) : std::string());
-      rows += "\n";
-    }
+    std::size_t bytes = 0;
+    for (const std::string& row : parts) bytes += row.size();
+    rows.reserve(bytes);
+    for (const std::string& row : parts) rows += row;
     rows = ranks.gather(rows);
     bool write_failed = false;
     if (ranks.root()) {
