@@ -129,6 +129,8 @@ void read_design_table(TableReader d, design::DesignSpace& s) {
   d.done();
 }
 
+constexpr double kMaxDutyWeight = 1e100;
+
 DutyPoint read_point(TableReader t, double default_omega_e, bool weighted) {
   DutyPoint p;
   p.label = t.optional_string("label").value_or("");
@@ -137,6 +139,8 @@ DutyPoint read_point(TableReader t, double default_omega_e, bool weighted) {
   p.omega_e = t.optional_positive("engine_rpm").value_or(default_omega_e / units::rpm) * units::rpm;
   p.weight = weighted ? t.number("weight") : 0.0;
   if (p.weight < 0) t.fail("weight", "must not be negative");
+  // Weights are relative; past this, weight × loss power would overflow to an infinite objective.
+  if (p.weight > kMaxDutyWeight) t.fail("weight", "must be at most 1e100 (weights are relative)");
   t.done();
   return p;
 }
@@ -327,6 +331,7 @@ std::vector<DutyPoint> parse_duty_csv(const std::string& text, const std::string
       if (c_w >= 0) {
         p.weight = rows.number(c_w);
         if (p.weight < 0) rows.fail(fmt::format("weight = {}: must not be negative", p.weight));
+        if (p.weight > kMaxDutyWeight) rows.fail(fmt::format("weight = {}: must be at most 1e100 (weights are relative)", p.weight));
       } else {
         t.push_back(rows.number(c_t));
         if (t.size() > 1 && !(t.back() > t[t.size() - 2])) rows.fail(fmt::format("t_s = {}: times must increase", t.back()));
@@ -339,6 +344,8 @@ std::vector<DutyPoint> parse_duty_csv(const std::string& text, const std::string
       pts[i].weight = i + 1 < t.size() ? t[i + 1] - t[i] : (pts.size() > 1 ? t[i] - t[i - 1] : 1.0);
       if (!std::isfinite(pts[i].weight))
         throw ProblemError(fmt::format("{}: t_s = {:g}: the time step after it is not a finite number of seconds", shown, t[i]));
+      if (pts[i].weight > kMaxDutyWeight)
+        throw ProblemError(fmt::format("{}: t_s = {:g}: the time step after it is above 1e100 s", shown, t[i]));
     }
   }
   if (pts.empty()) throw ProblemError(fmt::format("{}: no duty points", shown));
