@@ -398,20 +398,36 @@ TEST_CASE("Every start keeps its status, message and the backend's own status", 
   }
 }
 
-TEST_CASE("The exact-model optimum: feasible on the exact model and no worse there than the smoothed optimum", "[design][exact]") {
-  // Problems built here, and the shipped thesis design.
+namespace {
+
+// The three two- and three-variable problems built here that the exact-optimum tests share.
+std::vector<DesignProblem> made_problems() {
   std::vector<DesignProblem> problems;
   for (const std::vector<int>& f : {std::vector<int>{1, 4}, std::vector<int>{1, 2}, std::vector<int>{2, 3, 4}}) problems.push_back(make_problem(true, f));
+  return problems;
+}
+
+// Ipopt's smoothed optimum of p, polished on the exact model (as hmt optimise reports it).
+ExactOptimum ipopt_exact_optimum(const DesignProblem& p) {
+  SolverSpec spec;
+  spec.solver = SolverChoice::parse("ipopt");
+  const RunResult r = optimise(DutyEvaluator(p, p.objective), p.space, spec);
+  REQUIRE(r.is_success());
+  ExactOptimum e = exact_optimum(p, r, spec);
+  REQUIRE(e.eval.solved);
+  return e;
+}
+
+}  // namespace
+
+TEST_CASE("The exact-model optimum: feasible on the exact model and no worse there than the smoothed optimum", "[design][exact]") {
+  // Problems built here, and the shipped thesis design.
+  std::vector<DesignProblem> problems = made_problems();
   const io::DesignFile shipped = io::load_design_problem(std::string(HMT_SOURCE_DIR) + "/problems/thesis_output_coupled_design.toml");
   problems.push_back(shipped.problem);
   int moved = 0;
   for (const DesignProblem& p : problems) {
-    SolverSpec spec;
-    spec.solver = SolverChoice::parse("ipopt");
-    const RunResult r = optimise(DutyEvaluator(p, p.objective), p.space, spec);
-    REQUIRE(r.is_success());
-    const ExactOptimum e = exact_optimum(p, r, spec);
-    REQUIRE(e.eval.solved);
+    const ExactOptimum e = ipopt_exact_optimum(p);
     CHECK(e.eval.max_violation() <= kFeasibilityTolerance);
     CHECK(e.eval.objective <= e.start_exact_objective * (1 + 1e-12));
     // Its evaluation is the exact model's at its design.
@@ -472,8 +488,7 @@ TEST_CASE("The exact-model optimum satisfies the first-order conditions of the e
   // KKT in the solvers' scaled variables z ∈ [0, 1]: ∇f + Σ λ_j ∇g_j − Σ μ_lo e_i + Σ μ_hi e_i = 0
   // with λ, μ ≥ 0 on the active constraints (g_j ≥ −kActiveTolerance) and bounds; the residual
   // of the best such multipliers (NNLS) is the projected gradient.
-  std::vector<DesignProblem> problems;
-  for (const std::vector<int>& f : {std::vector<int>{1, 4}, std::vector<int>{1, 2}, std::vector<int>{2, 3, 4}}) problems.push_back(make_problem(true, f));
+  std::vector<DesignProblem> problems = made_problems();
   for (const char* name : {"thesis_output_coupled_design", "thesis_input_coupled_design", "tractor_output_coupled_design",
                            "wheel_loader_design", "rice_transplanter_design", "city_bus_design"})
     problems.push_back(io::load_design_problem(std::string(HMT_SOURCE_DIR) + "/problems/" + name + ".toml").problem);
@@ -481,12 +496,7 @@ TEST_CASE("The exact-model optimum satisfies the first-order conditions of the e
   for (std::size_t k = 0; k < problems.size(); ++k) {
     const DesignProblem& p = problems[k];
     INFO("problem " << k);
-    SolverSpec spec;
-    spec.solver = SolverChoice::parse("ipopt");
-    const RunResult r = optimise(DutyEvaluator(p, p.objective), p.space, spec);
-    REQUIRE(r.is_success());
-    const ExactOptimum e = exact_optimum(p, r, spec);
-    REQUIRE(e.eval.solved);
+    const ExactOptimum e = ipopt_exact_optimum(p);
     if (!e.kinks.empty()) continue;  // first-order conditions do not apply on a kink
     ++smooth;
     const int n = p.space.n_free();

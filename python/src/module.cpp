@@ -61,15 +61,14 @@ struct Columns {
   std::vector<Array> arrays;
   std::vector<Eigen::ArrayXd> broadcast;
   Eigen::Index n = -1;
-  const double* add(const py::object& o, const char* name) {
+  void add(const py::object& o, const char* name) {
     Array a = Array::ensure(o);
     if (!a) throw std::invalid_argument(std::string(name) + ": not a number or an array of numbers");
     if (a.ndim() > 1) throw std::invalid_argument(std::string(name) + ": must be 1-D (has " + std::to_string(a.ndim()) + " dimensions)");
     arrays.push_back(a);
-    return nullptr;
   }
   // After every add: the common length and the data pointers (scalars repeated n times).
-  std::vector<const double*> finish(const std::vector<std::string>& names) {
+  std::vector<const double*> finish() {
     for (const Array& a : arrays)
       if (a.ndim() == 1) {
         if (n >= 0 && a.shape(0) != n)
@@ -78,15 +77,13 @@ struct Columns {
       }
     if (n < 0) n = 1;
     std::vector<const double*> p;
-    broadcast.reserve(arrays.size());
-    for (std::size_t k = 0; k < arrays.size(); ++k) {
-      const Array& a = arrays[k];
+    broadcast.reserve(arrays.size());  // no reallocation: the pointers below stay valid
+    for (const Array& a : arrays) {
       if (a.ndim() == 1) p.push_back(a.data());
       else {
         broadcast.push_back(Eigen::ArrayXd::Constant(n, *a.data()));
         p.push_back(broadcast.back().data());
       }
-      (void)names;
     }
     return p;
   }
@@ -105,7 +102,7 @@ py::dict steady_forward(const Transmission<double>& t, const py::object& omega_e
   c.add(eps_1, "eps_1");
   c.add(eps_2, "eps_2");
   c.add(values, "values");
-  const std::vector<const double*> p = c.finish({"omega_e", "eps_1", "eps_2", "values"});
+  const std::vector<const double*> p = c.finish();
   const ForwardView in{load_of(load), c.n, p[0], p[1], p[2], p[3]};
   PointTable out;
   {
@@ -121,7 +118,7 @@ py::dict steady_inverse(const Transmission<double>& t, const py::object& omega_e
   c.add(omega_e, "omega_e");
   c.add(omega_o, "omega_o");
   c.add(values, "values");
-  const std::vector<const double*> p = c.finish({"omega_e", "omega_o", "values"});
+  const std::vector<const double*> p = c.finish();
   const InverseView in{load_of(load), c.n, p[0], p[1], p[2]};
   PointTable out;
   {
