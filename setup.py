@@ -27,7 +27,9 @@ class CMakeBuild(build_ext):
     def build_extension(self, ext):
         build = pathlib.Path(os.environ.get("HMT_BUILD_DIR", ROOT / "build")).resolve()
         jobs = str(os.cpu_count() or 2)
-        subprocess.run(["cmake", "-S", str(ROOT), "-B", str(build), "-DCMAKE_BUILD_TYPE=Release", "-DHMT_PYTHON=ON",
+        # A new build directory gets Ninja where it is installed (scripts/generator.sh).
+        generator = ["-G", "Ninja"] if not (build / "CMakeCache.txt").exists() and shutil.which("ninja") else []
+        subprocess.run(["cmake", "-S", str(ROOT), "-B", str(build), *generator, "-DCMAKE_BUILD_TYPE=Release", "-DHMT_PYTHON=ON",
                         *os.environ.get("HMT_CMAKE_ARGS", "").split()], check=True, stdout=subprocess.DEVNULL)
         subprocess.run(["cmake", "--build", str(build), "--target", "_hmtkit", "-j", jobs], check=True)
         built = sorted((build / "python" / "hmtkit").glob("_hmtkit*.so"))

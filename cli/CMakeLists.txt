@@ -7,3 +7,6 @@ if(HMT_MPI)
   target_compile_definitions(hmt PRIVATE HMT_WITH_MPI)
   target_link_libraries(hmt PRIVATE MPI::MPI_CXX)
 endif()
+# The commands share most of their template instantiations (JSON, fmt, CLI11, the readers):
+# compiled as two unity batches they build in about half the CPU time of eleven TUs.
+set_target_properties(hmt PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 6)

@@ -5,5 +5,5 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 "$PWD/scripts/install-deps.sh"
 jobs=$(nproc 2>/dev/null || echo 2)
-cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DHMT_PYTHON=ON ${HMT_CMAKE_ARGS:-} >/dev/null
+cmake -S . -B build $(scripts/generator.sh build) -DCMAKE_BUILD_TYPE=Release -DHMT_PYTHON=ON ${HMT_CMAKE_ARGS:-} >/dev/null
 cmake --build build -j "$jobs"

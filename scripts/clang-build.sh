@@ -11,7 +11,7 @@ while [ $# -gt 0 ] && [ "$1" != "--" ]; do args+=("$1"); shift; done
 scripts/install-deps.sh --sanitizers
 # -O1: the kernels inline at any level, and instrumenting them at -O0 is no faster
 # (docs/hardening.md has the compile times).
-cmake -S . -B "$dir" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++-14 \
+cmake -S . -B "$dir" $(scripts/generator.sh "$dir") -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++-14 \
   -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1" -DHMT_SANITIZE="$sanitizers" -DHMT_BUILD_BENCHMARKS=OFF "${args[@]}" >/dev/null
 jobs=$(nproc 2>/dev/null || echo 2)
 if [ ${#targets[@]} -gt 0 ]; then

@@ -9,7 +9,7 @@
 set -euo pipefail
 
 packages=(
-  build-essential cmake pkg-config
+  build-essential cmake ninja-build pkg-config
   libeigen3-dev libnlopt-cxx-dev coinor-libipopt-dev libceres-dev catch2
   libcli11-dev libtomlplusplus-dev nlohmann-json3-dev libfmt-dev libsundials-dev
   gnuplot-nox

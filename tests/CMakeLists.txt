@@ -46,7 +46,12 @@ if(CMAKE_BUILD_TYPE STREQUAL "Release")
 endif()
 hmt_precompile(hmt_tests <vector> <string> <Eigen/Core> <ceres/jet.h> <nlohmann/json.hpp> <catch2/catch.hpp>)
 # main.cpp defines CATCH_CONFIG_MAIN before it includes Catch.
-set_source_files_properties(main.cpp PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
+set_source_files_properties(main.cpp PROPERTIES SKIP_PRECOMPILE_HEADERS ON SKIP_UNITY_BUILD_INCLUSION ON)
+# CI time: the test sources compile in unity batches (they share Catch's and the models'
+# instantiations). Alone: test_cli.cpp, whose hmt() helper would meet namespace hmt, and the
+# two that include <ceres/ceres.h>, whose glog CHECK would replace Catch's in the files after.
+set_source_files_properties(test_cli.cpp test_dependencies.cpp test_fitting.cpp PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
+set_target_properties(hmt_tests PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 6)
 catch_discover_tests(hmt_tests)
 
 # The threaded tests alone (batch evaluation, thread pool, cancellation): what

@@ -10,10 +10,10 @@ using namespace hmt;
 using Catch::Matchers::WithinRel;
 
 namespace {
-const Fluid<double> kFluid{0.02784, 870.0, 1.7e9};
+const Fluid<double> kScalingFluid{0.02784, 870.0, 1.7e9};
 
 LossMagnitudes<double> losses(const LossModel<double>& m, double D, double eps, double w, double dp) {
-  return std::visit([&](const auto& x) { return loss(bind(x, D, kFluid), eps, w, dp, true); }, m);
+  return std::visit([&](const auto& x) { return loss(bind(x, D, kScalingFluid), eps, w, dp, true); }, m);
 }
 }  // namespace
 
