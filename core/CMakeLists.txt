@@ -3,6 +3,7 @@ add_library(hmt_core
   src/planetary.cpp
   src/circuit.cpp
   src/steady_state.cpp
+  src/steady_state_lanes.cpp
   src/batch.cpp
   src/options.cpp
   src/input_file.cpp

@@ -137,8 +137,9 @@ TEST_CASE("Duty evaluator: the batch of the problem concept equals single evalua
     CHECK(b1[d].solved == one.solved);
     CHECK(b2[d].solved == one.solved);
     if (one.solved) {
-      CHECK(b1[d].objective == one.objective);
-      CHECK(b2[d].objective == one.objective);
+      // Solved in lanes, one design a lane: to round-off, and the same on any thread count.
+      CHECK(std::abs(b1[d].objective - one.objective) <= 1e-12 * std::abs(one.objective));
+      CHECK(b2[d].objective == b1[d].objective);
       CHECK(b1[d].figures.size() == 3);
     }
   }

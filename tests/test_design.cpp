@@ -556,14 +556,24 @@ TEST_CASE("Every shipped design problem: the batch evaluation equals single eval
       REQUIRE(b1[std::size_t(d)].solved == one.solved);
       REQUIRE(b2[std::size_t(d)].solved == one.solved);
       if (!one.solved) continue;
-      // The cycle batch runs lanes in lockstep (its own step sequence): equal to round-off.
-      const double tol = f.problem.cycle ? 1e-9 * std::abs(one.objective) : 0.0;
-      CHECK(std::abs(b1[std::size_t(d)].objective - one.objective) <= tol);
+      // The cycle batch runs lanes in lockstep (its own step sequence), the duty batch solves
+      // in lanes (a Lanes/double division is a multiplication by the reciprocal): equal to
+      // round-off. The layout evaluator has no batch of its own: equal.
+      const bool lanes = f.problem.cycle || !f.layout;
+      const double tol = f.problem.cycle ? 1e-9 : lanes ? 1e-12 : 0.0;
+      CHECK(std::abs(b1[std::size_t(d)].objective - one.objective) <= tol * std::max(1.0, std::abs(one.objective)));
       CHECK(b2[std::size_t(d)].objective == b1[std::size_t(d)].objective);
       REQUIRE(b1[std::size_t(d)].g.size() == one.g.size());
       for (std::size_t j = 0; j < one.g.size(); ++j) {
-        CHECK(std::abs(b1[std::size_t(d)].g[j] - one.g[j]) <= (f.problem.cycle ? 1e-8 : 0.0));
+        CHECK(std::abs(b1[std::size_t(d)].g[j] - one.g[j]) <= (f.problem.cycle ? 1e-8 : tol));
         CHECK(b2[std::size_t(d)].g[j] == b1[std::size_t(d)].g[j]);
+      }
+      if (!f.problem.cycle && !f.layout) {
+        // A duty design's lanes do not depend on their neighbours: alone, it gives the same bits.
+        const Evaluation alone = ev.evaluate_batch(xs.data() + std::size_t(d * n), 1, 1)[0];
+        CHECK(alone.objective == b1[std::size_t(d)].objective);
+        CHECK(alone.g == b1[std::size_t(d)].g);
+        CHECK(alone.value == b1[std::size_t(d)].value);
       }
     }
   }

@@ -10,6 +10,8 @@ template OperatingPoint<double> solve_inverse<double>(const Transmission<double>
                                                       const double&, const SolverOptions&);
 template OperatingPoint<double> solve_inverse_from<double>(const Transmission<double>&, const double&, const double&, Load,
                                                            const double&, const double&, const double&, const SolverOptions&);
+template void solve_inverse_points<double>(const Transmission<double>&, std::size_t, const double*, const double*, Load,
+                                           const double*, OperatingPoint<double>*, const SolverOptions&);
 
 void SolverOptions::validate() const {
   require_option(max_iterations >= 1 && max_iterations <= 1000, "SolverOptions.max_iterations", max_iterations,

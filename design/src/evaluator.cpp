@@ -11,9 +11,6 @@
 namespace hmt::design {
 namespace {
 
-double value_of(double x) { return x; }
-double value_of(const Jet& x) { return x.a; }
-
 std::string point_label(const DutyPoint& p, std::size_t i) {
   return p.label.empty() ? fmt::format("{}: {:.3g} km/h", i, p.v / units::kmh) : fmt::format("{}: {}", i, p.label);
 }
@@ -71,118 +68,156 @@ DutyEvaluator::DutyEvaluator(const DesignProblem& p, Objective objective, std::o
   if (max_size_) info_.push_back({"size_pareto", "cm3/rev", *max_size_, true});
 }
 
-template <class T> Evaluation DutyEvaluator::run(const T* x) const {
+template <class T> void DutyEvaluator::run(const T* x, Evaluation* out, int m) const {
   const DesignSpace& s = p_.space;
   const Requirements& r = p_.req;
   const std::array<T, kParameters> v = s.values(x);
   const Transmission<T> t = make_transmission<T>(s, p_.base, v);
   const T i_fr = v[5], radius(p_.wheel_radius);
   const T size = v[3] + v[4];
-  std::vector<T> g, value;
-  std::vector<double> bound;
-  T loss(0.0), weight(0.0);
-  Evaluation e;
-  const T n1 = rated_speed<T>(r, true, v[3]), n2 = rated_speed<T>(r, false, v[4]);
-  // Jets: each point solved in double first, then Newton in Jets from that solution (one
-  // step and a polish: the derivatives of the implicit solution at a fraction of the cost).
-  Transmission<double> td;
-  std::array<double, kParameters> vd{};
-  if constexpr (std::is_same_v<T, Jet>) {
-    for (int k = 0; k < kParameters; ++k) vd[k] = v[k].a;
-    td = make_transmission<double>(s, p_.base, vd);
+  const std::size_t np = all_.size();
+  std::vector<T> w_e(np), w_o(np), M_o(np);
+  for (std::size_t j = 0; j < np; ++j) {
+    w_e[j] = T(all_[j].omega_e);
+    w_o[j] = T(all_[j].v) * i_fr / radius;
+    M_o[j] = T(all_[j].F) * radius / i_fr;
   }
-  for (const DutyPoint& d : all_) {
-    const T w_o = T(d.v) * i_fr / radius, M_o = T(d.F) * radius / i_fr;
-    OperatingPoint<T> op;
-    if constexpr (std::is_same_v<T, Jet>) {
-      const OperatingPoint<double> od =
-          solve_inverse<double>(td, d.omega_e, d.v * vd[5] / p_.wheel_radius, Load::output_torque, d.F * p_.wheel_radius / vd[5], options_);
-      if (int(od.status) & status::unsolved) return e;
-      op = solve_inverse_from<T>(t, T(d.omega_e), w_o, Load::output_torque, M_o, T(od.s), T(od.dp), options_);
-    } else {
-      op = solve_inverse<T>(t, T(d.omega_e), w_o, Load::output_torque, M_o, options_);
+  std::vector<OperatingPoint<T>> ops(np);
+  if constexpr (std::is_same_v<T, Jet>) {
+    // Each point solved in double first, then Newton in Jets from that solution (one step
+    // and a polish: the derivatives of the implicit solution at a fraction of the cost).
+    std::array<double, kParameters> vd{};
+    for (int k = 0; k < kParameters; ++k) vd[k] = v[k].a;
+    const Transmission<double> td = make_transmission<double>(s, p_.base, vd);
+    std::vector<double> we(np), wo(np), mo(np);
+    for (std::size_t j = 0; j < np; ++j) {
+      we[j] = all_[j].omega_e;
+      wo[j] = all_[j].v * vd[5] / p_.wheel_radius;
+      mo[j] = all_[j].F * p_.wheel_radius / vd[5];
     }
-    if (int(value_of(op.status)) & status::unsolved) return e;  // not solved: no numbers
+    std::vector<OperatingPoint<double>> od(np);
+    solve_inverse_points<double>(td, np, we.data(), wo.data(), Load::output_torque, mo.data(), od.data(), options_);
+    for (std::size_t j = 0; j < np; ++j) {
+      if (int(od[j].status) & status::unsolved) {
+        out[0] = Evaluation{};
+        return;
+      }
+      ops[j] = solve_inverse_from<T>(t, w_e[j], w_o[j], Load::output_torque, M_o[j], T(od[j].s), T(od[j].dp), options_);
+    }
+  } else {
+    solve_inverse_points<T>(t, np, w_e.data(), w_o.data(), Load::output_torque, M_o.data(), ops.data(), options_);
+  }
+  // A design with a point not solved has no numbers (lane by lane).
+  std::array<bool, kLanes> unsolved{};
+  for (const OperatingPoint<T>& op : ops)
+    for (int k = 0; k < m; ++k) unsolved[k] = unsolved[k] || (int(num::to_double(op.status, k)) & status::unsolved);
+  std::vector<T> g, value, bound;
+  T loss(0.0);
+  double weight = 0;
+  const T n1 = rated_speed<T>(r, true, v[3]), n2 = rated_speed<T>(r, false, v[4]);
+  for (std::size_t j = 0; j < np; ++j) {
+    const DutyPoint& d = all_[j];
+    const OperatingPoint<T>& op = ops[j];
     loss = loss + d.weight * op.P_loss;
-    weight = weight + d.weight;
+    weight += d.weight;
     if (std::isfinite(r.dp_max)) {
       value.push_back(T(num::abs(op.dp) / units::bar));
-      bound.push_back(r.dp_max / units::bar);
+      bound.push_back(T(r.dp_max / units::bar));
       g.push_back(T(num::abs(op.dp) / r.dp_max - 1.0));
     }
     if (r.speed_law != SpeedLaw::none) {
       value.push_back(T(num::abs(op.omega_1) / units::rpm));
-      bound.push_back(value_of(n1) / units::rpm);
+      bound.push_back(T(n1 / units::rpm));
       g.push_back(T(num::abs(op.omega_1) / n1 - 1.0));
       value.push_back(T(num::abs(op.omega_2) / units::rpm));
-      bound.push_back(value_of(n2) / units::rpm);
+      bound.push_back(T(n2 / units::rpm));
       g.push_back(T(num::abs(op.omega_2) / n2 - 1.0));
     }
     value.push_back(T(num::abs(op.s)));
-    bound.push_back(2.0);
+    bound.push_back(T(2.0));
     g.push_back(T(num::abs(op.s) / 2.0 - 1.0));
     if (std::isfinite(r.engine_power)) {
       value.push_back(T(op.P_in / units::kW));
-      bound.push_back(r.engine_power / units::kW);
+      bound.push_back(T(r.engine_power / units::kW));
       g.push_back(T(op.P_in / r.engine_power - 1.0));
     }
   }
   // Lockup vehicle speed at the duty's engine speed.
   const T v_lock = lockup_ratio_of<T>(s, v) * T(r.lockup_engine_speed) * radius / i_fr;
-  if (r.lockup_low) {
-    value.push_back(T(v_lock / units::kmh));
-    bound.push_back(*r.lockup_low / units::kmh);
-    g.push_back(T(1.0 - v_lock / *r.lockup_low));
-  }
-  if (r.lockup_high) {
-    value.push_back(T(v_lock / units::kmh));
-    bound.push_back(*r.lockup_high / units::kmh);
-    g.push_back(T(v_lock / *r.lockup_high - 1.0));
-  }
-  if (r.max_size_cm3) {
-    value.push_back(size);
-    bound.push_back(*r.max_size_cm3);
-    g.push_back(T(size / *r.max_size_cm3 - 1.0));
-  }
-  if (max_size_) {
-    value.push_back(size);
-    bound.push_back(*max_size_);
-    g.push_back(T(size / *max_size_ - 1.0));
-  }
-  const T loss_kW = weight > T(0.0) ? T(loss / weight / units::kW) : T(0.0);
+  const auto add = [&](const T& val, double bnd, const T& gj) {
+    value.push_back(val);
+    bound.push_back(T(bnd));
+    g.push_back(gj);
+  };
+  if (r.lockup_low) add(T(v_lock / units::kmh), *r.lockup_low / units::kmh, T(1.0 - v_lock / *r.lockup_low));
+  if (r.lockup_high) add(T(v_lock / units::kmh), *r.lockup_high / units::kmh, T(v_lock / *r.lockup_high - 1.0));
+  if (r.max_size_cm3) add(size, *r.max_size_cm3, T(size / *r.max_size_cm3 - 1.0));
+  if (max_size_) add(size, *max_size_, T(size / *max_size_ - 1.0));
+  const T loss_kW = weight > 0 ? T(loss / weight / units::kW) : T(0.0);
   const T f = objective_ == Objective::loss ? loss_kW : objective_ == Objective::size ? size : T(loss_kW + p_.size_weight * size);
-  e.solved = true;
-  e.objective = value_of(f);
-  e.loss_kW = value_of(loss_kW);
-  e.size_cm3 = value_of(size);
-  e.figures = {e.objective, e.loss_kW, e.size_cm3};
-  const int n = s.n_free();
-  for (const T& x_ : g) e.g.push_back(value_of(x_));
-  for (const T& x_ : value) e.value.push_back(value_of(x_));
-  e.bound = std::move(bound);
-  if constexpr (std::is_same_v<T, Jet>) set_derivatives(e, f, g, n);
-  return e;
+  for (int k = 0; k < m; ++k) {
+    Evaluation& e = out[k];
+    e = Evaluation{};
+    if (unsolved[k]) continue;
+    const auto at = [k](const T& y) { return num::to_double(y, k); };
+    e.solved = true;
+    e.objective = at(f);
+    e.loss_kW = at(loss_kW);
+    e.size_cm3 = at(size);
+    e.figures = {e.objective, e.loss_kW, e.size_cm3};
+    e.g.reserve(g.size());
+    e.value.reserve(value.size());
+    e.bound.reserve(bound.size());
+    for (const T& y : g) e.g.push_back(at(y));
+    for (const T& y : value) e.value.push_back(at(y));
+    for (const T& y : bound) e.bound.push_back(at(y));
+    if constexpr (std::is_same_v<T, Jet>) set_derivatives(e, f, g, s.n_free());
+  }
 }
 
 Evaluation DutyEvaluator::evaluate(const double* x, bool derivatives) const {
   Evaluation e;
-  if (!derivatives) e = run<double>(x);
+  if (!derivatives) run<double>(x, &e, 1);
   else {
     std::array<Jet, kMaxFree> xj;
     for (int i = 0; i < n(); ++i) xj[i] = Jet(x[i], i);
-    e = run<Jet>(xj.data());
+    run<Jet>(xj.data(), &e, 1);
   }
   return e;
+}
+
+// Packets of kLanes designs in the lanes (the last one filled up with its last design), the
+// packets over the threads. A lane's result does not depend on its neighbours (newton2 stops
+// each lane where the scalar loop stops), so neither the packing nor the thread count changes
+// a value; the values equal evaluate()'s to round-off.
+std::vector<Evaluation> DutyEvaluator::evaluate_batch(const double* x, int count, int threads) const {
+  std::vector<Evaluation> out(std::size_t(std::max(count, 0)));
+  const int n = this->n();
+  const std::size_t packets = (out.size() + kLanes - 1) / kLanes;
+  parallel_for(packets, threads, 1, [&](std::size_t b, std::size_t e) {
+    std::array<Lanes, kMaxFree> xl;
+    for (std::size_t q = b; q < e; ++q) {
+      const int i0 = int(q) * kLanes, m = std::min(kLanes, count - i0);
+      for (int i = 0; i < n; ++i)
+        for (int k = 0; k < kLanes; ++k) xl[i].set(k, x[std::size_t(i0 + std::min(k, m - 1)) * std::size_t(n) + std::size_t(i)]);
+      run<Lanes>(xl.data(), out.data() + i0, m);
+    }
+  });
+  return out;
 }
 
 std::vector<OperatingPoint<double>> DutyEvaluator::points(const double* x) const {
   const std::array<double, kParameters> v = p_.space.values(x);
   const Transmission<double> t = make_transmission<double>(p_.space, p_.base, v);
-  std::vector<OperatingPoint<double>> out;
-  for (const DutyPoint& d : all_) {
-    const double w_o = d.v * v[5] / p_.wheel_radius, M_o = d.F * p_.wheel_radius / v[5];
-    out.push_back(solve_inverse<double>(t, d.omega_e, w_o, Load::output_torque, M_o, options_));
+  const std::size_t np = all_.size();
+  std::vector<double> w_e(np), w_o(np), M_o(np);
+  for (std::size_t j = 0; j < np; ++j) {
+    w_e[j] = all_[j].omega_e;
+    w_o[j] = all_[j].v * v[5] / p_.wheel_radius;
+    M_o[j] = all_[j].F * p_.wheel_radius / v[5];
   }
+  std::vector<OperatingPoint<double>> out(np);
+  solve_inverse_points<double>(t, np, w_e.data(), w_o.data(), Load::output_torque, M_o.data(), out.data(), options_);
   return out;
 }
 

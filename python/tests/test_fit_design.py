@@ -33,13 +33,16 @@ def test_design_batch_equals_single_evaluations(problems):
     hi = np.array([x["upper"] for x in v])
     X = lo + (hi - lo) * rng.random((6, len(v)))
     batch = d.evaluate_batch(X, threads=2)
+    # The batch solves the designs in SIMD lanes: equal to round-off, and bit for bit on any
+    # thread count.
+    assert all(np.array_equal(batch[k], d.evaluate_batch(X, threads=1)[k], equal_nan=True) for k in batch)
     for i in range(X.shape[0]):
         e = d.evaluate(list(X[i]))
         if e["solved"]:
-            assert batch["objective"][i] == e["objective"]
+            assert batch["objective"][i] == pytest.approx(e["objective"], rel=1e-12)
             assert bool(batch["feasible"][i]) == e["feasible"]
             for name, value in e["constraints"].items():
-                assert batch[name][i] == value or (np.isnan(value) and np.isnan(batch[name][i]))
+                assert batch[name][i] == pytest.approx(value, rel=1e-12, abs=1e-12, nan_ok=True)
         else:
             assert np.isnan(batch["objective"][i])
 

@@ -157,8 +157,16 @@ NewtonResult<V> newton2(V x, V p, const V& x_scale, const V& x_step, const V& p_
     const V adx = num::abs(dx), adq = num::abs(dq);
     const V lam = num::min(num::select(num::gt(adx, x_step), V(x_step / adx), one),
                            num::select(num::gt(adq, p_step), V(p_step / adq), one));
-    x = x - lam * dx;
-    p = p - lam * dq;
+    // Lanes that are done keep their values: each lane then ends where the scalar loop for
+    // it stops, bit for bit, whatever its neighbours need (batch = scalar, and a lane's result
+    // does not depend on which points share its packet).
+    if constexpr (num::is_lanes_v<V>) {
+      x = num::select(done, x, V(x - lam * dx));
+      p = num::select(done, p, V(p - lam * dq));
+    } else {
+      x = x - lam * dx;
+      p = p - lam * dq;
+    }
     const num::mask_t<V> small =
         num::mask_and(num::le(V(num::abs(dx)), V(tol * (num::abs(x) + x_scale))),
                       num::le(V(num::abs(dq)), V(tol * (num::abs(p) + p_scale))));
@@ -432,8 +440,23 @@ OperatingPoint<T> solve_inverse_from(const Transmission<T>& t, const T& omega_e,
   return with_kernel(t, o, [&](const auto& k) { return k.inverse_from(omega_e, omega_o, load, target, s_guess, dp_guess); });
 }
 
-// The double solves are compiled once, in the core library (core/src/steady_state.cpp): each
-// instantiates a kernel for every circuit and pair of loss models, which callers need not repeat.
+// Inverse solves of one transmission at n points (a design's duty points) with the kernel
+// bound once: out[j] = solve_inverse(t, omega_e[j], omega_o[j], load, target[j], o). With
+// T = Lanes every lane is a design of its own (Transmission<Lanes>), so kLanes designs are
+// solved at once.
+template <class T>
+void solve_inverse_points(const Transmission<T>& t, std::size_t n, const T* omega_e, const T* omega_o, Load load,
+                          const T* target, OperatingPoint<T>* out, const SolverOptions& o = {}) {
+  o.validate();
+  with_kernel(t, o, [&](const auto& k) {
+    for (std::size_t j = 0; j < n; ++j) out[j] = k.inverse(omega_e[j], omega_o[j], load, target[j]);
+    return 0;
+  });
+}
+
+// The double solves are compiled once, in the core library (core/src/steady_state.cpp), and
+// the inverse in lanes of designs (core/src/steady_state_lanes.cpp): each instantiates a
+// kernel for every circuit and pair of loss models, which callers need not repeat.
 extern template OperatingPoint<double> solve_forward<double>(const Transmission<double>&, const double&, const double&,
                                                              const double&, Load, const double&, const SolverOptions&);
 extern template OperatingPoint<double> solve_inverse<double>(const Transmission<double>&, const double&, const double&, Load,
@@ -441,5 +464,9 @@ extern template OperatingPoint<double> solve_inverse<double>(const Transmission<
 extern template OperatingPoint<double> solve_inverse_from<double>(const Transmission<double>&, const double&, const double&,
                                                                   Load, const double&, const double&, const double&,
                                                                   const SolverOptions&);
+extern template void solve_inverse_points<double>(const Transmission<double>&, std::size_t, const double*, const double*,
+                                                  Load, const double*, OperatingPoint<double>*, const SolverOptions&);
+extern template void solve_inverse_points<Lanes>(const Transmission<Lanes>&, std::size_t, const Lanes*, const Lanes*, Load,
+                                                 const Lanes*, OperatingPoint<Lanes>*, const SolverOptions&);
 
 }  // namespace hmt

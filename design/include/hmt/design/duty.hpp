@@ -11,6 +11,8 @@
 #include <string>
 #include <vector>
 
+#include "hmt/num.hpp"
+
 namespace hmt::design {
 
 struct DutyPoint {
@@ -45,7 +47,13 @@ struct Requirements {
 
 // Rated speed [rad/s] of unit 1 (pump) or 2 (motor) of displacement V [cm³/rev].
 template <class T> T rated_speed(const Requirements& r, bool pump, const T& V_cm3) {
-  using std::pow;
+  const auto pow = [](const T& x, double e) -> T {
+    if constexpr (num::is_lanes_v<T>) return num::pow(x, e);
+    else {
+      using std::pow;
+      return T(pow(x, e));
+    }
+  };
   constexpr double rpm = 2.0 * 3.14159265358979323846 / 60.0;
   switch (r.speed_law) {
     case SpeedLaw::catalogue:

@@ -122,12 +122,16 @@ class DutyEvaluator final : public Evaluator {
   std::vector<std::string> figure_names() const override;
   ThreadSafety thread_safety() const override { return ThreadSafety::constant; }  // no state but the problem's
   Evaluation evaluate(const double* x, bool derivatives) const override;
+  // kLanes designs at once in the SIMD lanes, the packets over the threads.
+  std::vector<Evaluation> evaluate_batch(const double* x, int count, int threads = 1) const override;
   // The solved duty and requirement points of a design (for reports and plots).
   std::vector<OperatingPoint<double>> points(const double* x) const;
   const DesignProblem& problem() const { return p_; }
 
  private:
-  template <class T> Evaluation run(const T* x) const;
+  // The evaluations of the m designs in x (m = 1 for double and Jet; up to kLanes, one per
+  // lane, for Lanes) into out[0..m).
+  template <class T> void run(const T* x, Evaluation* out, int m) const;
   const DesignProblem& p_;
   Objective objective_;
   std::optional<double> max_size_;
