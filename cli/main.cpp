@@ -61,12 +61,15 @@ int main(int argc, char** argv) {
     std::cerr << "hmt: " << hmt::one_line(e.what()) << "\n";
     return hmt::cli::kExitBadInput;
   }
-  // Under mpirun: `hmt sweep` splits its designs over the ranks; any other command runs on
-  // rank 0 alone (the others wait), so that files are written once.
+  // Under mpirun: `hmt sweep` splits its designs over the ranks, `hmt optimise` its starts and
+  // tooth pairs; any other command runs on rank 0 alone (the others wait), so that files are
+  // written once.
   hmt::cli::Ranks& ranks = hmt::cli::Ranks::world();
   const std::string command = app.get_subcommands().empty() ? "" : app.get_subcommands().front()->get_name();
-  if (ranks.size() > 1 && command != "sweep") {
-    if (ranks.root()) std::cerr << "hmt " << command << ": runs on MPI rank 0 only (" << ranks.size() << " ranks started; hmt sweep splits its work)\n";
+  if (ranks.size() > 1 && command != "sweep" && command != "optimise" && command != "optimize") {
+    if (ranks.root())
+      std::cerr << "hmt " << command << ": runs on MPI rank 0 only (" << ranks.size()
+                << " ranks started; hmt sweep and hmt optimise split their work)\n";
     else run = [] { return 0; };
   }
   const auto finish = [&](int code) {

@@ -15,6 +15,7 @@
 #include "commands.hpp"
 #include "hmt/parallel.hpp"
 #include "interrupt.hpp"
+#include "ranks.hpp"
 #include "hmt/design/cycle_evaluator.hpp"
 #include "hmt/design/optimise.hpp"
 #include "hmt/io/design_problem.hpp"
@@ -35,6 +36,7 @@ struct OptimiseArgs {
   bool plot = true;
   bool quiet = false;
   int threads = 0;  // layout searches: 0 = all cores (the result does not depend on it)
+  bool writer = true;  // false on MPI ranks other than 0: no files, no report
 };
 
 using io::number_or_null;
@@ -193,6 +195,7 @@ nlohmann::json optimum_json(const OptimiseArgs& a, const design::DesignProblem& 
 // Writes DIR/STEM_optimum.json; the path, or nullopt (said on stderr) when it cannot.
 std::optional<std::string> write_optimum(const OptimiseArgs& a, const nlohmann::json& j) {
   const std::string path = io::output_prefix(a.out_dir, a.problem) + "_optimum.json";
+  if (!a.writer) return path;
   std::ofstream out(path);
   out << j.dump(1) << "\n";
   if (!out.good()) {
@@ -458,7 +461,35 @@ int run_layout_design(const OptimiseArgs& a, const io::DesignFile& file, const d
   return code;
 }
 
-int run_optimise(const OptimiseArgs& a) {
+// std::cout goes nowhere while one lives (the MPI ranks other than 0).
+class MutedStdout {
+ public:
+  explicit MutedStdout(bool mute) : old_(mute ? std::cout.rdbuf(nullptr) : nullptr), mute_(mute) {}
+  ~MutedStdout() {
+    if (mute_) {
+      std::cout.rdbuf(old_);
+      std::cout.clear();
+    }
+  }
+  MutedStdout(const MutedStdout&) = delete;
+  MutedStdout& operator=(const MutedStdout&) = delete;
+
+ private:
+  std::streambuf* old_;
+  bool mute_;
+};
+
+int run_optimise(const OptimiseArgs& args) {
+  // Under mpirun every rank runs this on the same problem, sharing the starts and the tooth
+  // pairs (design::WorkShare: the same result as one process); rank 0 alone reports and writes.
+  const Ranks& ranks = Ranks::world();
+  OptimiseArgs a = args;
+  if (!ranks.root()) {
+    a.quiet = true;
+    a.plot = false;
+    a.writer = false;
+  }
+  const MutedStdout muted(!ranks.root());
   io::DesignFile file;
   try {
     file = io::load_design_problem(a.problem);
@@ -479,6 +510,15 @@ int run_optimise(const OptimiseArgs& a) {
   spec.max_evaluations = a.max_evaluations >= 0 ? a.max_evaluations : file.solver.max_evaluations;
   if (!a.quiet) spec.progress = [](const std::string& s) { std::cerr << "hmt optimise: " << s << "\n"; };
   spec.cancel = interrupt_flag();
+  if (ranks.size() > 1) {
+    // A layout search threads its own integer search over the lattice: rank 0 runs it alone.
+    if (file.layout) {
+      if (!ranks.root()) return 0;
+      std::cerr << "hmt optimise: a layout search runs on MPI rank 0 only\n";
+    } else {
+      spec.share = {ranks.rank(), ranks.size(), [&ranks](const std::string& mine) { return ranks.allgather(mine); }};
+    }
+  }
   if (p0.cycle) return run_cycle_design(a, file, spec);
   if (file.layout) return run_layout_design(a, file, spec);
   // The base design is the machine as given (a planetary by teeth replaces its ratios).

@@ -91,6 +91,29 @@ std::string Ranks::gather(const std::string& mine) const {
   return mine;
 }
 
+std::vector<std::string> Ranks::allgather(const std::string& mine) const {
+#ifdef HMT_WITH_MPI
+  if (mpi_ && size_ > 1) {
+    const long long n = static_cast<long long>(mine.size());
+    std::vector<long long> sizes(static_cast<std::size_t>(size_));
+    PMPI_Allgather(&n, 1, MPI_LONG_LONG, sizes.data(), 1, MPI_LONG_LONG, MPI_COMM_WORLD);
+    std::vector<int> counts, offsets;
+    long long total = 0;
+    for (long long s : sizes) {
+      counts.push_back(int(s));
+      offsets.push_back(int(total));
+      total += s;
+    }
+    std::string all(std::size_t(total), '\0');
+    PMPI_Allgatherv(mine.data(), int(n), MPI_CHAR, all.data(), counts.data(), offsets.data(), MPI_CHAR, MPI_COMM_WORLD);
+    std::vector<std::string> out;
+    for (std::size_t r = 0; r < sizes.size(); ++r) out.push_back(all.substr(std::size_t(offsets[r]), std::size_t(counts[r])));
+    return out;
+  }
+#endif
+  return {mine};
+}
+
 std::string mpi_support() {
 #ifdef HMT_WITH_MPI
   int major = 0, minor = 0;

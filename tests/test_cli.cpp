@@ -1143,20 +1143,23 @@ TEST_CASE("hmt sweep: the contract's columns, the same file on 1 and 2 threads, 
 
 // mpirun as root needs --allow-run-as-root; two ranks on a machine of two cores may need
 // --oversubscribe (threads count as slots in some OpenMPI settings).
+namespace {
+// Why the MPI runs cannot be tested here ("" when they can).
+std::string mpi_skip_reason() {
+  if (kSanitized) return "OpenMPI's own allocations are not ours to sanitize: the MPI runs are in the Release suite";
+  if (hmt("--version").out.find("MPI: no") != std::string::npos) return "hmt was built without MPI";
+  if (std::system("command -v mpirun >/dev/null 2>&1") != 0) return "mpirun is not installed (scripts/install-deps.sh brings openmpi-bin)";
+  return "";
+}
+const std::string kMpirun2 = "OMPI_MCA_rmaps_base_oversubscribe=1 mpirun -n 2 --allow-run-as-root --oversubscribe";
+}  // namespace
+
 TEST_CASE("hmt sweep over 2 MPI ranks gives the same file as one process, and resumes", "[cli][sweep][mpi]") {
-  if (kSanitized) {
-    WARN("skipped: OpenMPI's own allocations are not ours to sanitize: the MPI runs are in the Release suite");
+  if (const std::string why = mpi_skip_reason(); !why.empty()) {
+    WARN("skipped: " << why);
     return;
   }
-  if (hmt("--version").out.find("MPI: no") != std::string::npos) {
-    WARN("skipped: hmt was built without MPI");
-    return;
-  }
-  if (std::system("command -v mpirun >/dev/null 2>&1") != 0) {
-    WARN("skipped: mpirun is not installed (scripts/install-deps.sh brings openmpi-bin)");
-    return;
-  }
-  const std::string mpirun = "OMPI_MCA_rmaps_base_oversubscribe=1 mpirun -n 2 --allow-run-as-root --oversubscribe";
+  const std::string& mpirun = kMpirun2;
   struct Case {
     const char* problem;
     const char* stem;
@@ -1196,4 +1199,39 @@ TEST_CASE("hmt sweep over 2 MPI ranks gives the same file as one process, and re
   CHECK(s.code == 0);
   CHECK(s.out.find("runs on MPI rank 0 only (2 ranks started") != std::string::npos);
   CHECK(fs::exists(d / "thesis_output_coupled.csv"));
+}
+
+TEST_CASE("hmt optimise over 2 MPI ranks (starts, tooth pairs, Pareto points' starts) gives the result of one process", "[cli][optimise][mpi]") {
+  if (const std::string why = mpi_skip_reason(); !why.empty()) {
+    WARN("skipped: " << why);
+    return;
+  }
+  struct Case {
+    const char* problem;
+    const char* args;
+  };
+  // Ipopt and the default NLopt strategy over 4 starts; the tooth search over its pairs (and
+  // the relaxation's starts); a Pareto front; a cycle design.
+  for (const Case& c : {Case{"thesis_output_coupled_design", "--starts 4"}, Case{"thesis_input_coupled_design", "--starts 3 --solver nlopt"},
+                        Case{"thesis_output_coupled_teeth_design", "--starts 2"}, Case{"tractor_output_coupled_design", "--starts 2"},
+                        Case{"wheel_loader_cycle_design", "--starts 2"}}) {
+    INFO(c.problem << " " << c.args);
+    const std::string problem = std::string(HMT_SOURCE_DIR) + "/problems/" + c.problem + ".toml";
+    const fs::path one = temp_dir() / (std::string("mpi_opt1_") + c.problem), two = temp_dir() / (std::string("mpi_opt2_") + c.problem);
+    const std::string args = std::string(" ") + c.args + " --quiet --no-plot --format json --out-dir ";
+    const Run r1 = hmt("optimise " + problem + args + one.string());
+    const Run r2 = hmt_env(kMpirun2, "optimise " + problem + args + two.string());
+    REQUIRE(r1.code == 0);
+    INFO(r2.out);
+    REQUIRE(r2.code == 0);
+    nlohmann::json a = nlohmann::json::parse(read(one / (std::string(c.problem) + "_optimum.json")));
+    nlohmann::json b = nlohmann::json::parse(read(two / (std::string(c.problem) + "_optimum.json")));
+    std::size_t printed = 0;  // rank 0 alone prints the record
+    for (std::size_t at = r2.out.find("\"objective_kind\""); at != std::string::npos; at = r2.out.find("\"objective_kind\"", at + 1)) ++printed;
+    CHECK(printed == 1);
+    a.erase("wall_s");
+    b.erase("wall_s");
+    CHECK(a == b);  // every start, pair and point, bit for bit (parsed doubles round-trip)
+    CHECK(!a["objective"].is_null());
+  }
 }

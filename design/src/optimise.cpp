@@ -3,7 +3,10 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <limits>
+#include <optional>
 #include <random>
 #include <stdexcept>
 
@@ -49,7 +52,8 @@ class Scaled {
       e = ev_.evaluate(x.data(), derivatives);
     } catch (...) {
       error = std::current_exception();
-      error_message = fmt::format("the evaluator threw at evaluation {}{}: {}", evaluations + gradient_evaluations + 1,
+      error_message = fmt::format("the evaluator threw at evaluation {}{}{}: {}", counted + evaluations + gradient_evaluations + 1,
+                                  in_start >= 0 ? fmt::format(" of start {}", in_start) : "",
                                   derivatives ? " (with gradients)" : "", message_of(error));
       throw Stop{};
     }
@@ -98,6 +102,8 @@ class Scaled {
   }
 
   int evaluations = 0, gradient_evaluations = 0;
+  int counted = 0;     // calls before these counts began (for messages)
+  int in_start = -1;   // the start a shared run counts from zero (for messages)
   double best_f = std::numeric_limits<double>::infinity();
   std::vector<double> best_z;
   std::exception_ptr error;
@@ -529,6 +535,175 @@ void SolverSpec::validate() const {
   require_option(tolerance > 0 && tolerance <= 1e-2, "SolverSpec.tolerance", tolerance, "must be in (0, 0.01]");
 }
 
+namespace {
+
+// What one start found, all that the merge of the starts needs.
+struct StartOutcome {
+  StartResult sr;
+  Attempt a;
+  bool solved = false;
+  double objective = 0, violation = std::numeric_limits<double>::infinity();
+  int evaluations = 0, gradient_evaluations = 0;
+  int counted = 0;     // calls before these counts began (for messages)
+  int in_start = -1;   // the start a shared run counts from zero (for messages)
+  double best_f = std::numeric_limits<double>::infinity();  // the start's best feasible point
+  std::vector<double> best_z;
+  int stop = 0;              // 1: the evaluator threw, 2: interrupted
+  std::exception_ptr error;  // this process's own (another's arrives as its message)
+  std::string error_message;
+};
+
+// Bytes of outcomes for WorkShare::allgather: doubles bit for bit, so that every process
+// merges exactly what the others found.
+class Writer {
+ public:
+  template <class T> void put(const T& v) {
+    static_assert(std::is_trivially_copyable_v<T>);
+    out.append(reinterpret_cast<const char*>(&v), sizeof v);
+  }
+  void put(const std::string& v) {
+    put(std::uint64_t(v.size()));
+    out += v;
+  }
+  void put(const std::vector<double>& v) {
+    put(std::uint64_t(v.size()));
+    out.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(double));
+  }
+  std::string out;
+};
+class Reader {
+ public:
+  explicit Reader(const std::string& s) : s_(s) {}
+  bool done() const { return at_ == s_.size(); }
+  template <class T> T get() {
+    T v;
+    take(&v, sizeof v);
+    return v;
+  }
+  std::string get_string() {
+    std::string v(std::size_t(get<std::uint64_t>()), '\0');
+    take(v.data(), v.size());
+    return v;
+  }
+  std::vector<double> get_vector() {
+    std::vector<double> v(std::size_t(get<std::uint64_t>()));
+    take(v.data(), v.size() * sizeof(double));
+    return v;
+  }
+
+ private:
+  void take(void* p, std::size_t n) {
+    if (n > s_.size() - at_) throw std::runtime_error("optimise: a process sent a truncated start outcome");
+    std::memcpy(p, s_.data() + at_, n);
+    at_ += n;
+  }
+  const std::string& s_;
+  std::size_t at_ = 0;
+};
+
+void write(Writer& w, const StartOutcome& o) {
+  w.put(std::int32_t(o.sr.start));
+  w.put(std::int32_t(o.sr.status));
+  w.put(o.sr.message);
+  w.put(std::uint64_t(o.sr.backend.size()));
+  for (const BackendStatus& b : o.sr.backend) {
+    w.put(b.solver);
+    w.put(std::int32_t(b.code));
+    w.put(b.name);
+  }
+  w.put(o.sr.x);
+  w.put(o.sr.objective);
+  w.put(o.sr.max_violation);
+  w.put(o.a.z);
+  w.put(std::uint8_t(o.a.converged));
+  w.put(std::uint8_t(o.a.max_evaluations));
+  w.put(o.a.message);
+  w.put(std::int32_t(o.a.iterations));
+  w.put(std::uint8_t(o.solved));
+  w.put(o.objective);
+  w.put(o.violation);
+  w.put(std::int32_t(o.evaluations));
+  w.put(std::int32_t(o.gradient_evaluations));
+  w.put(o.best_f);
+  w.put(o.best_z);
+  w.put(std::int32_t(o.stop));
+  w.put(o.error_message);
+}
+
+StartOutcome read(Reader& r) {
+  StartOutcome o;
+  o.sr.start = r.get<std::int32_t>();
+  o.sr.status = RunStatus(r.get<std::int32_t>());
+  o.sr.message = r.get_string();
+  const std::uint64_t nb = r.get<std::uint64_t>();
+  for (std::uint64_t i = 0; i < nb; ++i) {
+    BackendStatus b;
+    b.solver = r.get_string();
+    b.code = r.get<std::int32_t>();
+    b.name = r.get_string();
+    o.sr.backend.push_back(b);
+  }
+  o.sr.x = r.get_vector();
+  o.sr.objective = r.get<double>();
+  o.sr.max_violation = r.get<double>();
+  o.a.z = r.get_vector();
+  o.a.converged = r.get<std::uint8_t>() != 0;
+  o.a.max_evaluations = r.get<std::uint8_t>() != 0;
+  o.a.message = r.get_string();
+  o.a.iterations = r.get<std::int32_t>();
+  o.a.backend = o.sr.backend;
+  o.solved = r.get<std::uint8_t>() != 0;
+  o.objective = r.get<double>();
+  o.violation = r.get<double>();
+  o.evaluations = r.get<std::int32_t>();
+  o.gradient_evaluations = r.get<std::int32_t>();
+  o.best_f = r.get<double>();
+  o.best_z = r.get_vector();
+  o.stop = r.get<std::int32_t>();
+  o.error_message = r.get_string();
+  return o;
+}
+
+// Runs pieces 0..n−1 (in order, or this process's share of them) and returns every piece's
+// outcome in order. A process stops at its first stopped piece; pieces after the first
+// stopped one are dropped by the caller's merge, as one process would not have run them.
+template <class Run> std::vector<StartOutcome> run_starts(std::size_t n, const WorkShare& share, Run&& run) {
+  std::vector<StartOutcome> all;
+  if (!share.shared()) {
+    for (std::size_t k = 0; k < n; ++k) {
+      all.push_back(run(k));
+      if (all.back().stop) break;
+    }
+    return all;
+  }
+  Writer w;
+  std::vector<StartOutcome> mine;
+  for (std::size_t k = std::size_t(share.rank); k < n; k += std::size_t(share.size)) {
+    mine.push_back(run(k));
+    write(w, mine.back());
+    if (mine.back().stop) break;
+  }
+  std::vector<std::optional<StartOutcome>> by_start(n);
+  for (const std::string& bytes : share.allgather(w.out)) {
+    Reader r(bytes);
+    while (!r.done()) {
+      StartOutcome o = read(r);
+      if (o.sr.start < 0 || std::size_t(o.sr.start) >= n) throw std::runtime_error("optimise: a process sent an unknown start");
+      by_start[std::size_t(o.sr.start)] = std::move(o);
+    }
+  }
+  // This process's own outcomes keep their exceptions (the others' arrive as messages).
+  for (StartOutcome& o : mine) by_start[std::size_t(o.sr.start)] = std::move(o);
+  for (std::size_t k = 0; k < n; ++k) {
+    if (!by_start[k]) break;  // a process stopped before it: so did the run
+    all.push_back(std::move(*by_start[k]));
+    if (all.back().stop) break;
+  }
+  return all;
+}
+
+}  // namespace
+
 RunResult optimise(const Evaluator& ev, const DesignSpace& space, const SolverSpec& spec) {
   return optimise(ev, space.free_variables(), spec);
 }
@@ -554,24 +729,32 @@ RunResult optimise(const Evaluator& ev, const FreeVariables& space, const Solver
     for (double& zi : z) zi = u(rng);
     starts.push_back(z);
   }
-  nlopt::srand(spec.seed);
-
-  struct Best {
-    double f = std::numeric_limits<double>::infinity();
-    double violation = std::numeric_limits<double>::infinity();
-    Attempt a;
-    int start = -1;
-  } best;
-  std::vector<std::string> messages;
+  std::vector<StartOutcome> outcomes;
+  double f_scale = 1.0;
+  int e0_evaluations = 0;
   try {
     const Evaluation e0 = f.eval(starts[0].data(), false);
-    const double f_scale = e0.solved ? std::abs(e0.objective) : 1.0;
-    for (std::size_t k = 0; k < starts.size(); ++k) {
+    f_scale = e0.solved ? std::abs(e0.objective) : 1.0;
+    e0_evaluations = f.evaluations;
+  } catch (const Stop&) {
+  }
+  int calls_before = e0_evaluations;
+  // Start k: its own NLopt seed, its own count and best point, so that it does not depend on
+  // the starts before it and any process can run it (SolverSpec::share).
+  const auto run_start = [&](std::size_t k) {
+    StartOutcome o;
+    o.sr.start = int(k);
+    // Messages count calls over the run; a shared run's process knows only its own starts.
+    f.counted = spec.share.shared() ? e0_evaluations : calls_before;
+    f.in_start = spec.share.shared() ? int(k) : -1;
+    f.evaluations = f.gradient_evaluations = 0;
+    f.best_f = std::numeric_limits<double>::infinity();
+    f.best_z.clear();
+    nlopt::srand(spec.seed + k);
+    Attempt& a = o.a;
+    try {
       if (spec.progress && starts.size() > 1 && std::chrono::duration<double>(Clock::now() - t0).count() > 1.0)
         spec.progress(fmt::format("start {}/{}", k + 1, starts.size()));
-      Attempt a;
-      StartResult sr;
-      sr.start = int(k);
       if (kind == SolverKind::ipopt) {
         a = run_ipopt(f, starts[k], spec);
         if (!a.converged && !f.stopped()) {
@@ -621,37 +804,82 @@ RunResult optimise(const Evaluator& ev, const FreeVariables& space, const Solver
         a = run_nlopt_one(f, algorithm, starts[k], spec, f_scale,
                           spec.max_evaluations > 0 ? spec.max_evaluations : (is_global(algorithm) ? 4000 : 3000));
       }
-      res.iterations += a.iterations;
-      sr.message = a.message;
-      sr.backend = a.backend;
-      sr.x = space.from_unit(a.z);
-      if (f.stopped()) {
-        sr.status = f.error ? RunStatus::evaluation_error : RunStatus::interrupted;
-        sr.objective = sr.max_violation = std::numeric_limits<double>::quiet_NaN();
-        res.starts.push_back(sr);
-        messages.push_back(a.message);
-        break;
+      o.sr.message = a.message;
+      o.sr.backend = a.backend;
+      o.sr.x = space.from_unit(a.z);
+      if (!f.stopped()) {
+        const Evaluation e = f.eval(a.z.data(), false);
+        o.solved = e.solved;
+        o.objective = e.objective;
+        o.violation = e.solved ? e.max_violation() : std::numeric_limits<double>::infinity();
+        o.sr.status = status_of(a, e);
+        o.sr.objective = e.solved ? e.objective : std::numeric_limits<double>::quiet_NaN();
+        o.sr.max_violation = e.solved ? o.violation : std::numeric_limits<double>::quiet_NaN();
       }
-      const Evaluation e = f.eval(a.z.data(), false);
-      const double viol = e.solved ? e.max_violation() : std::numeric_limits<double>::infinity();
-      sr.status = status_of(a, e);
-      sr.objective = e.solved ? e.objective : std::numeric_limits<double>::quiet_NaN();
-      sr.max_violation = e.solved ? viol : std::numeric_limits<double>::quiet_NaN();
-      res.starts.push_back(sr);
-      const bool feasible = viol <= kFeasibilityTolerance;
-      messages.push_back(a.message);
-      const bool better = feasible ? (best.violation > kFeasibilityTolerance || e.objective < best.f)
-                                   : (best.violation > kFeasibilityTolerance && viol < best.violation);
-      if (better) {
-        best.f = e.solved ? e.objective : best.f;
-        best.violation = viol;
-        best.a = a;
-        best.start = int(k);
-      }
+    } catch (const Stop&) {
+      // The evaluator threw (or the run was cancelled) outside a solver call: as inside one.
     }
-  } catch (const Stop&) {
-    // The evaluator threw (or the run was cancelled) outside a solver call: as inside one.
+    if (f.stopped()) {
+      o.stop = f.error ? 1 : 2;
+      o.error = f.error;
+      o.error_message = f.error_message;
+      if (o.sr.x.empty()) o.sr.x = space.from_unit(a.z.empty() ? starts[k] : a.z);
+      o.sr.status = f.error ? RunStatus::evaluation_error : RunStatus::interrupted;
+      o.sr.objective = o.sr.max_violation = std::numeric_limits<double>::quiet_NaN();
+      o.sr.message = a.message;
+    }
+    o.evaluations = f.evaluations;
+    o.gradient_evaluations = f.gradient_evaluations;
+    calls_before += o.evaluations + o.gradient_evaluations;
+    o.best_f = f.best_f;
+    o.best_z = f.best_z;
+    return o;
+  };
+  if (!f.stopped()) outcomes = run_starts(starts.size(), spec.share, run_start);
+
+  // The starts in order, as one process runs them: the first stopped one ends the run.
+  struct Best {
+    double f = std::numeric_limits<double>::infinity();
+    double violation = std::numeric_limits<double>::infinity();
+    Attempt a;
+    int start = -1;
+  } best;
+  std::vector<std::string> messages;
+  const std::exception_ptr e0_error = f.error;
+  f.evaluations = e0_evaluations;
+  f.gradient_evaluations = 0;
+  f.best_f = std::numeric_limits<double>::infinity();
+  f.best_z.clear();
+  for (StartOutcome& o : outcomes) {
+    res.iterations += o.a.iterations;
+    f.evaluations += o.evaluations;
+    f.gradient_evaluations += o.gradient_evaluations;
+    if (o.best_f < f.best_f) {
+      f.best_f = o.best_f;
+      f.best_z = o.best_z;
+    }
+    res.starts.push_back(o.sr);
+    messages.push_back(o.a.message);
+    if (o.stop) {
+      if (o.stop == 1) {
+        f.error = o.error ? o.error : std::make_exception_ptr(std::runtime_error(o.error_message));
+        f.error_message = o.error_message;
+      } else {
+        f.interrupted = true;
+      }
+      break;
+    }
+    const bool feasible = o.violation <= kFeasibilityTolerance;
+    const bool better = feasible ? (best.violation > kFeasibilityTolerance || o.objective < best.f)
+                                 : (best.violation > kFeasibilityTolerance && o.violation < best.violation);
+    if (better) {
+      best.f = o.solved ? o.objective : best.f;
+      best.violation = o.violation;
+      best.a = o.a;
+      best.start = o.sr.start;
+    }
   }
+  if (e0_error) f.error = e0_error;
   res.evaluations = f.evaluations;
   res.gradient_evaluations = f.gradient_evaluations;
   res.best_start = std::max(0, best.start);
@@ -773,49 +1001,94 @@ ToothResult optimise_teeth(const DesignProblem& p, const SolverSpec& spec, int c
   }
   std::vector<double> warm = relaxed.x;
   if (pos != p.space.free.end()) warm.erase(warm.begin() + std::ptrdiff_t(at));
-  double best = std::numeric_limits<double>::infinity();
-  bool have_best = false;
-  for (const auto& [S, R] : pick) {
+  // Pair i's inner problem: the ratio fixed, every other free variable from the relaxation.
+  // Its starts run in one process (the pairs are what SolverSpec::share spreads).
+  const auto problem_of = [&](std::size_t i) {
     DesignProblem q = p;
-    q.space.vars[kPlanetaryRatio].base = double(R) / S;
+    q.space.vars[kPlanetaryRatio].base = double(pick[i].second) / pick[i].first;
     q.space.vars[kPlanetaryRatio].free = false;
     q.space.free.erase(std::remove(q.space.free.begin(), q.space.free.end(), kPlanetaryRatio), q.space.free.end());
-    ToothCandidate c{S, R, std::numeric_limits<double>::quiet_NaN(), RunStatus::infeasible};
+    return q;
+  };
+  const auto solve_pair = [&](std::size_t i) {
+    const DesignProblem q = problem_of(i);
+    const DutyEvaluator ev(q, q.objective);
     RunResult r;
     if (q.space.n_free() == 0) {
-      const DutyEvaluator ev(q, q.objective);
       r.eval = ev.evaluate(nullptr, false);
       r.constraints = constraint_report(ev, r.eval);
       r.status = r.eval.solved && r.eval.max_violation() <= kFeasibilityTolerance ? RunStatus::success : RunStatus::infeasible;
       r.solver = spec.solver.name();
     } else {
-      const DutyEvaluator ev(q, q.objective);
       SolverSpec s2 = spec;
+      s2.share = {};
       if (relaxed.eval.solved) s2.start = warm;
       r = optimise(ev, q.space, s2);
     }
-    c.status = r.status;
-    if (r.is_success()) c.objective = r.eval.objective;
-    out.tried.push_back(c);
-    if (r.status == RunStatus::evaluation_error || r.status == RunStatus::interrupted) {
-      out.best = r;
-      out.problem = q;
-      out.sun = S;
-      out.ring = R;
-      return out;
-    }
     if (spec.progress)
-      spec.progress(fmt::format("teeth {}/{}: {}", S, R, r.is_success() ? fmt::format("{:.6g}", r.eval.objective) : to_string(r.status)));
-    const bool better = r.is_success() ? (r.eval.objective < best) : (!std::isfinite(best) && !have_best);
-    if (better) {
-      have_best = true;
-      if (r.is_success()) best = r.eval.objective;
-      out.best = r;
-      out.problem = q;
-      out.sun = S;
-      out.ring = R;
+      spec.progress(fmt::format("teeth {}/{}: {}", pick[i].first, pick[i].second,
+                                r.is_success() ? fmt::format("{:.6g}", r.eval.objective) : to_string(r.status)));
+    return r;
+  };
+  const auto stops = [](RunStatus st) { return st == RunStatus::evaluation_error || st == RunStatus::interrupted; };
+  // Every pair's status and objective, in order (this process's runs kept whole).
+  std::vector<std::optional<RunResult>> runs(pick.size());
+  std::vector<ToothCandidate> cand;
+  if (!spec.share.shared()) {
+    for (std::size_t i = 0; i < pick.size(); ++i) {
+      runs[i] = solve_pair(i);
+      cand.push_back({pick[i].first, pick[i].second, runs[i]->is_success() ? runs[i]->eval.objective : std::numeric_limits<double>::quiet_NaN(), runs[i]->status});
+      if (stops(runs[i]->status)) break;
+    }
+  } else {
+    Writer w;
+    for (std::size_t i = std::size_t(spec.share.rank); i < pick.size(); i += std::size_t(spec.share.size)) {
+      runs[i] = solve_pair(i);
+      w.put(std::uint64_t(i));
+      w.put(std::int32_t(runs[i]->status));
+      w.put(runs[i]->is_success() ? runs[i]->eval.objective : std::numeric_limits<double>::quiet_NaN());
+      if (stops(runs[i]->status)) break;
+    }
+    std::vector<std::optional<ToothCandidate>> by_pair(pick.size());
+    for (const std::string& bytes : spec.share.allgather(w.out)) {
+      Reader r(bytes);
+      while (!r.done()) {
+        const std::uint64_t i = r.get<std::uint64_t>();
+        const RunStatus st = RunStatus(r.get<std::int32_t>());
+        const double obj = r.get<double>();
+        if (i >= pick.size()) throw std::runtime_error("optimise_teeth: a process sent an unknown tooth pair");
+        by_pair[i] = ToothCandidate{pick[i].first, pick[i].second, obj, st};
+      }
+    }
+    for (std::size_t i = 0; i < pick.size() && by_pair[i]; ++i) {
+      cand.push_back(*by_pair[i]);
+      if (stops(by_pair[i]->status)) break;
     }
   }
+  // The winner as one process picks it; a pair another process ran is solved again here
+  // (deterministic: the same result).
+  const auto take = [&](std::size_t i) {
+    out.best = runs[i] ? *runs[i] : solve_pair(i);
+    out.problem = problem_of(i);
+    out.sun = pick[i].first;
+    out.ring = pick[i].second;
+  };
+  double best = std::numeric_limits<double>::infinity();
+  std::optional<std::size_t> winner;
+  for (std::size_t i = 0; i < cand.size(); ++i) {
+    const ToothCandidate& c = cand[i];
+    out.tried.push_back(c);
+    if (stops(c.status)) {
+      take(i);
+      return out;
+    }
+    const bool success = c.status == RunStatus::success;
+    if (success ? (c.objective < best) : (!std::isfinite(best) && !winner)) {
+      if (success) best = c.objective;
+      winner = i;
+    }
+  }
+  if (winner) take(*winner);
   if (pick.empty()) {
     out.best.status = RunStatus::infeasible;
     out.best.diagnosis.push_back("no tooth pair within the ranges assembles with the number of planets");

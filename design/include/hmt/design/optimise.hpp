@@ -12,8 +12,10 @@
 //                    Nelder–Mead, …) run inside AUGLAG; global ones that do not (DIRECT,
 //                    CRS2, MLSL) minimise the objective plus a quadratic penalty.
 // Multi-start: start 0 is the problem's start (the base design unless the file says
-// otherwise), further starts are uniform in the bounds from a fixed seed; the best
-// feasible result wins. "success" means: the solver converged and every constraint
+// otherwise), further starts are uniform in the bounds from a fixed seed; each start k
+// seeds NLopt's stochastic algorithms with seed + k and depends on no other start (so that
+// SolverSpec::share can spread them over processes); the best feasible result wins, the
+// earliest start on a tie. "success" means: the solver converged and every constraint
 // holds to 1e-6 (relative); a run that found no feasible design reports which
 // constraints it could not meet.
 //
@@ -47,6 +49,17 @@ struct SolverChoice {
   std::string name() const;  // as parse() takes it
 };
 
+// Independent pieces of a run (the starts of a multi-start; optimise_teeth's tooth pairs)
+// shared by cooperating processes (MPI ranks: cli/ranks.hpp makes one). The process of `rank`
+// runs pieces rank, rank + size, …; allgather(mine) must return every process's bytes in rank
+// order, on every process. Each piece is independent of the others (its own seed and count),
+// so every process ends with the result one process finds, bit for bit.
+struct WorkShare {
+  int rank = 0, size = 1;
+  std::function<std::vector<std::string>(const std::string&)> allgather;
+  bool shared() const { return size > 1 && bool(allgather); }
+};
+
 struct SolverSpec {
   SolverChoice solver;      // default Ipopt
   int starts = 1;           // 1…1000
@@ -56,6 +69,7 @@ struct SolverSpec {
   std::function<void(const std::string&)> progress;  // called about once a second on long runs
   std::vector<double> start;  // first start (problem units); empty: the design space's start
   const std::atomic<bool>* cancel = nullptr;  // set to stop the run (Ctrl-C): RunStatus::interrupted
+  WorkShare share;  // default: one process runs every start
   // Throws OptionError naming the field and value; optimise() calls it.
   void validate() const;
 };
