@@ -131,11 +131,18 @@ void read_design_table(TableReader d, design::DesignSpace& s) {
 
 constexpr double kMaxDutyWeight = 1e100;
 
+// A force in kN as newtons (positive when asked); a value beyond a double in newtons is refused.
+double newtons(TableReader& t, const std::string& key, bool positive = false) {
+  const double kN = positive ? t.positive(key) : t.number(key);
+  if (!std::isfinite(kN * units::kN)) t.fail(key, "beyond what a double holds in newtons");
+  return kN * units::kN;
+}
+
 DutyPoint read_point(TableReader t, double default_omega_e, bool weighted) {
   DutyPoint p;
   p.label = t.optional_string("label").value_or("");
   p.v = t.positive("v_kmh") * units::kmh;
-  p.F = t.number("F_kN") * units::kN;
+  p.F = newtons(t, "F_kN");
   p.omega_e = t.optional_positive("engine_rpm").value_or(default_omega_e / units::rpm) * units::rpm;
   p.weight = weighted ? t.number("weight") : 0.0;
   if (p.weight < 0) t.fail("weight", "must not be negative");
@@ -289,9 +296,9 @@ void parse_layout_design(TableReader& top, DesignFile& f, const std::string& pat
       const std::string law = r.choice("unit_speed_law", {"catalogue", "none"}, "catalogue");
       L.speed_law = law == "catalogue" ? design::SpeedLaw::catalogue : design::SpeedLaw::none;
       if (r.has("max_force_kN") || r.has("max_force_speed_kmh"))
-        L.requirements.push_back({"max force", r.positive("max_force_speed_kmh") * units::kmh, r.positive("max_force_kN") * units::kN, L.omega_e, 0});
+        L.requirements.push_back({"max force", r.positive("max_force_speed_kmh") * units::kmh, newtons(r, "max_force_kN", true), L.omega_e, 0});
       if (r.has("top_speed_kmh") || r.has("top_speed_force_kN"))
-        L.requirements.push_back({"top speed", r.positive("top_speed_kmh") * units::kmh, r.number("top_speed_force_kN") * units::kN, L.omega_e, 0});
+        L.requirements.push_back({"top speed", r.positive("top_speed_kmh") * units::kmh, newtons(r, "top_speed_force_kN"), L.omega_e, 0});
       r.done();
     }
     if (!std::isfinite(L.dp_max)) top.fail("requirements", fmt::format("{} needs dp_max_bar ([requirements] or [limits])", obj));
@@ -325,6 +332,7 @@ std::vector<DutyPoint> parse_duty_csv(const std::string& text, const std::string
       p.v = rows.number(c_v) * units::kmh;
       if (!(p.v > 0)) rows.fail(fmt::format("v_kmh = {}: must be positive", p.v / units::kmh));
       p.F = rows.number(c_F) * units::kN;
+      if (!std::isfinite(p.F)) rows.fail(fmt::format("F_kN = {}: beyond what a double holds in newtons", rows.number(c_F)));
       p.omega_e = c_rpm >= 0 ? rows.number(c_rpm) * units::rpm : default_omega_e;
       if (!(p.omega_e > 0)) rows.fail("engine_rpm must be positive");
       if (c_label >= 0) p.label = rows.cells()[std::size_t(c_label)];
@@ -479,9 +487,9 @@ DesignFile parse_design_problem(const std::string& text, const std::string& path
       r.motor_base_cm3 = u2.displacement / units::cm3_per_rev;
     }
     if (q.has("top_speed_kmh") || q.has("top_speed_force_kN"))
-      r.points.push_back({"top speed", q.positive("top_speed_kmh") * units::kmh, q.number("top_speed_force_kN") * units::kN, omega_e, 0});
+      r.points.push_back({"top speed", q.positive("top_speed_kmh") * units::kmh, newtons(q, "top_speed_force_kN"), omega_e, 0});
     if (q.has("max_force_kN") || q.has("max_force_speed_kmh"))
-      r.points.push_back({"max force", q.positive("max_force_speed_kmh") * units::kmh, q.positive("max_force_kN") * units::kN, omega_e, 0});
+      r.points.push_back({"max force", q.positive("max_force_speed_kmh") * units::kmh, newtons(q, "max_force_kN", true), omega_e, 0});
     if (auto v = q.optional_positive("lockup_kmh_min")) r.lockup_low = *v * units::kmh;
     if (auto v = q.optional_positive("lockup_kmh_max")) r.lockup_high = *v * units::kmh;
     if (r.lockup_low && r.lockup_high && !(*r.lockup_high > *r.lockup_low))
