@@ -84,8 +84,8 @@ template <class T> void DutyEvaluator::run(const T* x, Evaluation* out, int m) c
   }
   std::vector<OperatingPoint<T>> ops(np);
   if constexpr (std::is_same_v<T, Jet>) {
-    // Each point solved in double first, then Newton in Jets from that solution (one step
-    // and a polish: the derivatives of the implicit solution at a fraction of the cost).
+    // Each point solved in double first, then Newton in Jets from that solution (one step:
+    // the derivatives of the implicit solution at a fraction of the cost).
     std::array<double, kParameters> vd{};
     for (int k = 0; k < kParameters; ++k) vd[k] = v[k].a;
     const Transmission<double> td = make_transmission<double>(s, p_.base, vd);
@@ -97,13 +97,17 @@ template <class T> void DutyEvaluator::run(const T* x, Evaluation* out, int m) c
     }
     std::vector<OperatingPoint<double>> od(np);
     solve_inverse_points<double>(td, np, we.data(), wo.data(), Load::output_torque, mo.data(), od.data(), options_);
+    std::vector<T> s0(np), p0(np);
     for (std::size_t j = 0; j < np; ++j) {
       if (int(od[j].status) & status::unsolved) {
         out[0] = Evaluation{};
         return;
       }
-      ops[j] = solve_inverse_from<T>(t, w_e[j], w_o[j], Load::output_torque, M_o[j], T(od[j].s), T(od[j].dp), options_);
+      s0[j] = T(od[j].s);
+      p0[j] = T(od[j].dp);
     }
+    solve_inverse_from_points<T>(t, np, w_e.data(), w_o.data(), Load::output_torque, M_o.data(), s0.data(), p0.data(),
+                                 ops.data(), options_);
   } else {
     solve_inverse_points<T>(t, np, w_e.data(), w_o.data(), Load::output_torque, M_o.data(), ops.data(), options_);
   }

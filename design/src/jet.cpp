@@ -8,4 +8,6 @@ template OperatingPoint<Jet> solve_inverse<Jet>(const Transmission<Jet>&, const 
                                                 const SolverOptions&);
 template OperatingPoint<Jet> solve_inverse_from<Jet>(const Transmission<Jet>&, const Jet&, const Jet&, Load, const Jet&,
                                                      const Jet&, const Jet&, const SolverOptions&);
+template void solve_inverse_from_points<Jet>(const Transmission<Jet>&, std::size_t, const Jet*, const Jet*, Load, const Jet*,
+                                             const Jet*, const Jet*, OperatingPoint<Jet>*, const SolverOptions&);
 }  // namespace hmt

@@ -36,6 +36,7 @@ class Scaled {
   Scaled(const Evaluator& ev, const FreeVariables& s, const SolverSpec& spec) : ev_(ev), s_(s), spec_(spec), t0_(Clock::now()) {}
   int n() const { return ev_.n(); }
   int m() const { return int(ev_.constraints().size()); }
+  bool cheap() const { return ev_.cheap(); }
   std::vector<double> x_of(const double* z) const { return s_.from_unit(std::vector<double>(z, z + n())); }
   double range(int i) const { const Variable& v = s_.vars[std::size_t(i)]; return v.upper - v.lower; }
   bool stopped() const { return bool(error) || interrupted; }
@@ -127,16 +128,66 @@ struct Attempt {
 };
 
 // ---------------- Ipopt ----------------
+// Step of the Hessian's central differences in z ∈ [0, 1]: truncation ~h² (1e-8 of the
+// curvature), round-off of the Jet gradients ~1e-15/h.
+constexpr double kHessianStep = 1e-4;
+
 class DesignNlp final : public Ipopt::TNLP {
  public:
-  DesignNlp(Scaled& f, std::vector<double> z0) : f_(f), z0_(std::move(z0)), z_(z0_) {}
+  // hessian: the Lagrangian's Hessian by differences of the exact gradients (else Ipopt's L-BFGS).
+  DesignNlp(Scaled& f, std::vector<double> z0, bool hessian) : f_(f), z0_(std::move(z0)), z_(z0_), hessian_(hessian) {}
   bool get_nlp_info(Ipopt::Index& n, Ipopt::Index& m, Ipopt::Index& nnz_j, Ipopt::Index& nnz_h, IndexStyleEnum& s) override {
     n = f_.n();
     m = f_.m();
     nnz_j = n * m;
-    nnz_h = 0;
+    nnz_h = hessian_ ? n * (n + 1) / 2 : 0;
     s = C_STYLE;
     return true;
+  }
+  // σ∇²f + Σ λ_j ∇²g_j, the lower triangle, by central differences of the Lagrangian's exact
+  // gradient along each z_i (2n gradients; one-sided beside a point without a solution, and no
+  // curvature along z_i when neither side has one: Ipopt's inertia correction copes).
+  bool eval_h(Ipopt::Index n, const Ipopt::Number* x, bool, Ipopt::Number obj_factor, Ipopt::Index m,
+              const Ipopt::Number* lambda, bool, Ipopt::Index, Ipopt::Index* row, Ipopt::Index* col,
+              Ipopt::Number* v) override {
+    if (!v) {
+      for (int i = 0, k = 0; i < n; ++i)
+        for (int j = 0; j <= i; ++j, ++k) { row[k] = i; col[k] = j; }
+      return true;
+    }
+    return guarded([&] {
+      const std::size_t N = std::size_t(n);
+      std::vector<double> z(x, x + n), H(N * N, 0.0), up(N), down(N), mid(N);
+      const auto gradient = [&](std::vector<double>& out) {
+        const Evaluation e = f_.eval(z.data(), true);
+        if (!e.solved) return false;
+        for (std::size_t i = 0; i < N; ++i) {
+          out[i] = obj_factor * e.d_objective[i];
+          for (int j = 0; j < m; ++j) out[i] += lambda[j] * e.d_g[std::size_t(j) * N + i];
+        }
+        return true;
+      };
+      bool have_mid = false, mid_ok = false;
+      for (std::size_t i = 0; i < N; ++i) {
+        z[i] = x[i] + kHessianStep;
+        const bool u = gradient(up);
+        z[i] = x[i] - kHessianStep;
+        const bool d = gradient(down);
+        z[i] = x[i];
+        if (!(u && d) && !have_mid) {
+          mid_ok = gradient(mid);
+          have_mid = true;
+        }
+        for (std::size_t r = 0; r < N; ++r)
+          H[r * N + i] = u && d      ? (up[r] - down[r]) / (2 * kHessianStep)
+                         : u && mid_ok ? (up[r] - mid[r]) / kHessianStep
+                         : d && mid_ok ? (mid[r] - down[r]) / kHessianStep
+                                       : 0.0;
+      }
+      for (std::size_t i = 0, k = 0; i < N; ++i)
+        for (std::size_t j = 0; j <= i; ++j, ++k) v[k] = 0.5 * (H[i * N + j] + H[j * N + i]);
+      return true;
+    });
   }
   bool get_bounds_info(Ipopt::Index n, Ipopt::Number* xl, Ipopt::Number* xu, Ipopt::Index m, Ipopt::Number* gl,
                        Ipopt::Number* gu) override {
@@ -229,6 +280,7 @@ class DesignNlp final : public Ipopt::TNLP {
   Scaled& f_;
   std::vector<double> z0_, z_, ex_, dx_;
   Evaluation e_, de_;
+  bool hessian_;
 };
 
 std::string ipopt_status_name(Ipopt::ApplicationReturnStatus st) {
@@ -256,13 +308,17 @@ std::string ipopt_status_name(Ipopt::ApplicationReturnStatus st) {
   return fmt::format("Ipopt status {}", int(st));
 }
 
+// Ipopt with second derivatives by differences where the evaluator says gradients are cheap
+// (Newton steps: a fraction of L-BFGS's iterations, and Ipopt's own work per iteration — MUMPS,
+// its timers — outweighs a steady evaluation's microseconds); else its L-BFGS approximation.
 Attempt run_ipopt(Scaled& f, const std::vector<double>& z0, const SolverSpec& spec) {
-  Ipopt::SmartPtr<DesignNlp> nlp = new DesignNlp(f, z0);
+  const bool hessian = f.cheap() && f.n() <= kMaxFree;
+  Ipopt::SmartPtr<DesignNlp> nlp = new DesignNlp(f, z0, hessian);
   Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
   auto o = app->Options();
   o->SetIntegerValue("print_level", 0);
   o->SetStringValue("sb", "yes");
-  o->SetStringValue("hessian_approximation", "limited-memory");
+  if (!hessian) o->SetStringValue("hessian_approximation", "limited-memory");
   o->SetStringValue("mu_strategy", "adaptive");
   o->SetNumericValue("tol", spec.tolerance);
   o->SetNumericValue("constr_viol_tol", 1e-8);

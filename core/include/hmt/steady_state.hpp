@@ -123,8 +123,6 @@ template <class V> HMT_INLINE V schedule_of_ratio(const V& rho) {
 
 namespace detail {
 
-template <class V> inline constexpr bool needs_polish_v = !std::is_floating_point_v<V> && !num::is_lanes_v<V>;
-
 template <class V> struct NewtonResult {
   V x, p, iterations;
   num::mask_t<V> converged;
@@ -140,8 +138,10 @@ NewtonResult<V> newton2(V x, V p, const V& x_scale, const V& x_step, const V& p_
   num::mask_t<V> conv = num::lt(num::constant<V>(1.0), zero);  // all false
   num::mask_t<V> done = conv;
   V iters = zero;
-  // Jets: one more step after the values converge, so the derivatives have too.
-  int polish = needs_polish_v<V> ? 1 : 0;
+  // Jets need no step after the values converge: a Newton step's derivative part is
+  // −J⁻¹·∂r/∂θ at the point it starts from (whatever derivatives that point had), i.e. the
+  // implicit function's derivative there, up to the tolerance-sized step and the residual left.
+  // So a Jet solve from the double solution (solve_inverse_from) costs one residual in Jets.
   for (int it = 1; it <= o.max_iterations; ++it) {
     const std::pair<D, D> r = residual(D::variable(x, 0), D::variable(p, 1));
     const D& r1 = r.first;
@@ -175,7 +175,7 @@ NewtonResult<V> newton2(V x, V p, const V& x_scale, const V& x_step, const V& p_
     conv = num::mask_or(conv, small);
     const num::mask_t<V> bad = num::mask_not(num::mask_and(num::isfinite(x), num::isfinite(p)));
     done = num::mask_or(conv, bad);
-    if (num::all(done) && polish-- <= 0) break;
+    if (num::all(done)) break;
   }
   return {x, p, iters, conv};
 }
@@ -227,8 +227,8 @@ template <class Circuit, class B1, class B2, class P> struct SteadyStateKernel {
   }
 
   // The inverse solve from a given (s, Δp): for derivatives (Jets) started from the double
-  // solution, so that Newton takes one step and a polish instead of iterating in Jets. No
-  // retries: the guess is taken to be on the wanted branch.
+  // solution, so that Newton takes one step in Jets instead of iterating in them. No retries:
+  // the guess is taken to be on the wanted branch.
   template <class V>
   OperatingPoint<V> inverse_from(const V& w_e, const V& w_o, Load load, const V& target, const V& s_guess,
                                  const V& p_guess) const {
@@ -450,6 +450,20 @@ void solve_inverse_points(const Transmission<T>& t, std::size_t n, const T* omeg
   o.validate();
   with_kernel(t, o, [&](const auto& k) {
     for (std::size_t j = 0; j < n; ++j) out[j] = k.inverse(omega_e[j], omega_o[j], load, target[j]);
+    return 0;
+  });
+}
+
+// Inverse solves from given guesses at n points with the kernel bound once (for Jets: a
+// design's duty points from their double solutions, without binding the loss models in Jets
+// per point): out[j] = solve_inverse_from(t, omega_e[j], omega_o[j], load, target[j], s[j], dp[j], o).
+template <class T>
+void solve_inverse_from_points(const Transmission<T>& t, std::size_t n, const T* omega_e, const T* omega_o, Load load,
+                               const T* target, const T* s_guess, const T* dp_guess, OperatingPoint<T>* out,
+                               const SolverOptions& o = {}) {
+  o.validate();
+  with_kernel(t, o, [&](const auto& k) {
+    for (std::size_t j = 0; j < n; ++j) out[j] = k.inverse_from(omega_e[j], omega_o[j], load, target[j], s_guess[j], dp_guess[j]);
     return 0;
   });
 }

@@ -101,6 +101,9 @@ class Evaluator {
   // Names (with units) of Evaluation::figures: the objective first, then what a report shows.
   virtual std::vector<std::string> figure_names() const = 0;
   virtual ThreadSafety thread_safety() const { return ThreadSafety::none; }
+  // Whether an evaluation with gradients costs microseconds, so that a solver may difference
+  // gradients for second derivatives (Ipopt's Hessian, optimise.hpp). Default: no.
+  virtual bool cheap() const { return false; }
   // x in problem units; with derivatives, fills d_objective and d_g.
   virtual Evaluation evaluate(const double* x, bool derivatives) const = 0;
   // `count` designs, row-major (n() values each), without derivatives. The default calls
@@ -121,6 +124,7 @@ class DutyEvaluator final : public Evaluator {
   const std::vector<ConstraintInfo>& constraints() const override { return info_; }
   std::vector<std::string> figure_names() const override;
   ThreadSafety thread_safety() const override { return ThreadSafety::constant; }  // no state but the problem's
+  bool cheap() const override { return true; }  // a few steady solves
   Evaluation evaluate(const double* x, bool derivatives) const override;
   // kLanes designs at once in the SIMD lanes, the packets over the threads.
   std::vector<Evaluation> evaluate_batch(const double* x, int count, int threads = 1) const override;

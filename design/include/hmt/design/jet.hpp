@@ -25,4 +25,7 @@ extern template OperatingPoint<design::Jet> solve_inverse<design::Jet>(const Tra
 extern template OperatingPoint<design::Jet> solve_inverse_from<design::Jet>(
     const Transmission<design::Jet>&, const design::Jet&, const design::Jet&, Load, const design::Jet&, const design::Jet&,
     const design::Jet&, const SolverOptions&);
+extern template void solve_inverse_from_points<design::Jet>(const Transmission<design::Jet>&, std::size_t, const design::Jet*,
+                                                            const design::Jet*, Load, const design::Jet*, const design::Jet*,
+                                                            const design::Jet*, OperatingPoint<design::Jet>*, const SolverOptions&);
 }  // namespace hmt

@@ -2,7 +2,9 @@
 // Solvers over a design problem's free variables (scaled to z ∈ [0, 1]).
 //
 //   "ipopt"          interior point, exact gradients and constraint Jacobians from
-//                    ceres::Jet through the model, limited-memory Hessian
+//                    ceres::Jet through the model; the Hessian of the Lagrangian by central
+//                    differences of those gradients where Evaluator::cheap() (duty designs),
+//                    else Ipopt's limited-memory approximation
 //   "nlopt"          the default NLopt strategy: GN_DIRECT_L on a penalised objective
 //                    (deterministic global search), then LD_SLSQP with the constraints and
 //                    exact gradients (LN_COBYLA where SLSQP fails); further starts polish only
