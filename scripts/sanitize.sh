@@ -9,16 +9,4 @@ scripts/clang-build.sh build-asan address,undefined -DHMT_FUZZ=ON
 [ "${1:-}" = "--no-tests" ] && exit 0
 export ASAN_OPTIONS=detect_leaks=1:halt_on_error=1:abort_on_error=1:strict_string_checks=1
 export UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1
-# CTest starts the costliest tests first when it knows their times from an earlier run; a fresh
-# build does not, and these three (about 50 s each under ASan) would start last and run alone.
-cost=build-asan/Testing/Temporary/CTestCostData.txt
-if [ ! -f "$cost" ]; then
-  mkdir -p "$(dirname "$cost")"
-  for t in "The public A6VM four-quadrant map is fitted within the stated error" \
-           "Integer tooth counts: the nearest-ratio search finds the exhaustive optimum" \
-           "hmt fit writes the JSON contract and its block drives hmt steady"; do
-    echo "$t 1 60"
-  done >"$cost"
-  echo "---" >>"$cost"
-fi
 ctest --test-dir build-asan --output-on-failure -j "$(nproc 2>/dev/null || echo 2)"
