@@ -68,13 +68,10 @@ DutyEvaluator::DutyEvaluator(const DesignProblem& p, Objective objective, std::o
   if (max_size_) info_.push_back({"size_pareto", "cm3/rev", *max_size_, true});
 }
 
-template <class T> void DutyEvaluator::run(const T* x, Evaluation* out, int m) const {
-  const DesignSpace& s = p_.space;
-  const Requirements& r = p_.req;
-  const std::array<T, kParameters> v = s.values(x);
-  const Transmission<T> t = make_transmission<T>(s, p_.base, v);
+template <class T>
+std::vector<OperatingPoint<T>> DutyEvaluator::solve(const std::array<T, kParameters>& v, const OperatingPoint<double>* from) const {
+  const Transmission<T> t = make_transmission<T>(p_.space, p_.base, v);
   const T i_fr = v[5], radius(p_.wheel_radius);
-  const T size = v[3] + v[4];
   const std::size_t np = all_.size();
   std::vector<T> w_e(np), w_o(np), M_o(np);
   for (std::size_t j = 0; j < np; ++j) {
@@ -84,33 +81,42 @@ template <class T> void DutyEvaluator::run(const T* x, Evaluation* out, int m) c
   }
   std::vector<OperatingPoint<T>> ops(np);
   if constexpr (std::is_same_v<T, Jet>) {
-    // Each point solved in double first, then Newton in Jets from that solution (one step:
-    // the derivatives of the implicit solution at a fraction of the cost).
-    std::array<double, kParameters> vd{};
-    for (int k = 0; k < kParameters; ++k) vd[k] = v[k].a;
-    const Transmission<double> td = make_transmission<double>(s, p_.base, vd);
-    std::vector<double> we(np), wo(np), mo(np);
-    for (std::size_t j = 0; j < np; ++j) {
-      we[j] = all_[j].omega_e;
-      wo[j] = all_[j].v * vd[5] / p_.wheel_radius;
-      mo[j] = all_[j].F * p_.wheel_radius / vd[5];
-    }
-    std::vector<OperatingPoint<double>> od(np);
-    solve_inverse_points<double>(td, np, we.data(), wo.data(), Load::output_torque, mo.data(), od.data(), options_);
     std::vector<T> s0(np), p0(np);
     for (std::size_t j = 0; j < np; ++j) {
-      if (int(od[j].status) & status::unsolved) {
-        out[0] = Evaluation{};
-        return;
-      }
-      s0[j] = T(od[j].s);
-      p0[j] = T(od[j].dp);
+      s0[j] = T(from[j].s);
+      p0[j] = T(from[j].dp);
     }
     solve_inverse_from_points<T>(t, np, w_e.data(), w_o.data(), Load::output_torque, M_o.data(), s0.data(), p0.data(),
                                  ops.data(), options_);
   } else {
     solve_inverse_points<T>(t, np, w_e.data(), w_o.data(), Load::output_torque, M_o.data(), ops.data(), options_);
   }
+  return ops;
+}
+
+template <class T> void DutyEvaluator::run(const T* x, Evaluation* out, int m) const {
+  const DesignSpace& s = p_.space;
+  const Requirements& r = p_.req;
+  const std::array<T, kParameters> v = s.values(x);
+  const T i_fr = v[5], radius(p_.wheel_radius);
+  const T size = v[3] + v[4];
+  std::vector<OperatingPoint<T>> ops;
+  if constexpr (std::is_same_v<T, Jet>) {
+    // Each point solved in double first, then Newton in Jets from that solution (one step:
+    // the derivatives of the implicit solution at a fraction of the cost).
+    std::array<double, kParameters> vd{};
+    for (int k = 0; k < kParameters; ++k) vd[k] = v[k].a;
+    const std::vector<OperatingPoint<double>> od = solve<double>(vd, nullptr);
+    for (const OperatingPoint<double>& o : od)
+      if (int(o.status) & status::unsolved) {
+        out[0] = Evaluation{};
+        return;
+      }
+    ops = solve<T>(v, od.data());
+  } else {
+    ops = solve<T>(v, nullptr);
+  }
+  const std::size_t np = all_.size();
   // A design with a point not solved has no numbers (lane by lane).
   std::array<bool, kLanes> unsolved{};
   for (const OperatingPoint<T>& op : ops)
@@ -211,18 +217,7 @@ std::vector<Evaluation> DutyEvaluator::evaluate_batch(const double* x, int count
 }
 
 std::vector<OperatingPoint<double>> DutyEvaluator::points(const double* x) const {
-  const std::array<double, kParameters> v = p_.space.values(x);
-  const Transmission<double> t = make_transmission<double>(p_.space, p_.base, v);
-  const std::size_t np = all_.size();
-  std::vector<double> w_e(np), w_o(np), M_o(np);
-  for (std::size_t j = 0; j < np; ++j) {
-    w_e[j] = all_[j].omega_e;
-    w_o[j] = all_[j].v * v[5] / p_.wheel_radius;
-    M_o[j] = all_[j].F * p_.wheel_radius / v[5];
-  }
-  std::vector<OperatingPoint<double>> out(np);
-  solve_inverse_points<double>(t, np, w_e.data(), w_o.data(), Load::output_torque, M_o.data(), out.data(), options_);
-  return out;
+  return solve<double>(p_.space.values(x), nullptr);
 }
 
 }  // namespace hmt::design

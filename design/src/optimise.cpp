@@ -720,38 +720,34 @@ StartOutcome read(Reader& r) {
   return o;
 }
 
-// Runs pieces 0..n−1 (in order, or this process's share of them) and returns every piece's
-// outcome in order. A process stops at its first stopped piece; pieces after the first
-// stopped one are dropped by the caller's merge, as one process would not have run them.
+// Runs this process's share of pieces 0..n−1 (all of them in one process) and returns every
+// piece's outcome in order, up to the first stopped one: a process stops at its first stopped
+// piece, and pieces after the first stopped one are dropped, as one process would not have run them.
 template <class Run> std::vector<StartOutcome> run_starts(std::size_t n, const WorkShare& share, Run&& run) {
-  std::vector<StartOutcome> all;
-  if (!share.shared()) {
-    for (std::size_t k = 0; k < n; ++k) {
-      all.push_back(run(k));
-      if (all.back().stop) break;
-    }
-    return all;
-  }
+  const bool shared = share.shared();
+  const std::size_t first = shared ? std::size_t(share.rank) : 0, step = shared ? std::size_t(share.size) : 1;
   Writer w;
   std::vector<StartOutcome> mine;
-  for (std::size_t k = std::size_t(share.rank); k < n; k += std::size_t(share.size)) {
+  for (std::size_t k = first; k < n; k += step) {
     mine.push_back(run(k));
-    write(w, mine.back());
+    if (shared) write(w, mine.back());
     if (mine.back().stop) break;
   }
   std::vector<std::optional<StartOutcome>> by_start(n);
-  for (const std::string& bytes : share.allgather(w.out)) {
-    Reader r(bytes);
-    while (!r.done()) {
-      StartOutcome o = read(r);
-      if (o.sr.start < 0 || std::size_t(o.sr.start) >= n) throw std::runtime_error("optimise: a process sent an unknown start");
-      by_start[std::size_t(o.sr.start)] = std::move(o);
+  if (shared)
+    for (const std::string& bytes : share.allgather(w.out)) {
+      Reader r(bytes);
+      while (!r.done()) {
+        StartOutcome o = read(r);
+        if (o.sr.start < 0 || std::size_t(o.sr.start) >= n) throw std::runtime_error("optimise: a process sent an unknown start");
+        by_start[std::size_t(o.sr.start)] = std::move(o);
+      }
     }
-  }
   // This process's own outcomes keep their exceptions (the others' arrive as messages).
   for (StartOutcome& o : mine) by_start[std::size_t(o.sr.start)] = std::move(o);
+  std::vector<StartOutcome> all;
   for (std::size_t k = 0; k < n; ++k) {
-    if (!by_start[k]) break;  // a process stopped before it: so did the run
+    if (!by_start[k]) break;  // its process stopped before it: so did the run
     all.push_back(std::move(*by_start[k]));
     if (all.back().stop) break;
   }
@@ -1087,25 +1083,24 @@ ToothResult optimise_teeth(const DesignProblem& p, const SolverSpec& spec, int c
     return r;
   };
   const auto stops = [](RunStatus st) { return st == RunStatus::evaluation_error || st == RunStatus::interrupted; };
-  // Every pair's status and objective, in order (this process's runs kept whole).
+  // This process's share of the pairs (all of them in one process), its runs kept whole.
   std::vector<std::optional<RunResult>> runs(pick.size());
-  std::vector<ToothCandidate> cand;
-  if (!spec.share.shared()) {
-    for (std::size_t i = 0; i < pick.size(); ++i) {
-      runs[i] = solve_pair(i);
-      cand.push_back({pick[i].first, pick[i].second, runs[i]->is_success() ? runs[i]->eval.objective : std::numeric_limits<double>::quiet_NaN(), runs[i]->status});
-      if (stops(runs[i]->status)) break;
-    }
-  } else {
-    Writer w;
-    for (std::size_t i = std::size_t(spec.share.rank); i < pick.size(); i += std::size_t(spec.share.size)) {
-      runs[i] = solve_pair(i);
+  const bool shared = spec.share.shared();
+  const std::size_t first = shared ? std::size_t(spec.share.rank) : 0, step = shared ? std::size_t(spec.share.size) : 1;
+  std::vector<std::optional<ToothCandidate>> by_pair(pick.size());
+  Writer w;
+  for (std::size_t i = first; i < pick.size(); i += step) {
+    runs[i] = solve_pair(i);
+    const double objective = runs[i]->is_success() ? runs[i]->eval.objective : std::numeric_limits<double>::quiet_NaN();
+    by_pair[i] = ToothCandidate{pick[i].first, pick[i].second, objective, runs[i]->status};
+    if (shared) {
       w.put(std::uint64_t(i));
       w.put(std::int32_t(runs[i]->status));
-      w.put(runs[i]->is_success() ? runs[i]->eval.objective : std::numeric_limits<double>::quiet_NaN());
-      if (stops(runs[i]->status)) break;
+      w.put(objective);
     }
-    std::vector<std::optional<ToothCandidate>> by_pair(pick.size());
+    if (stops(runs[i]->status)) break;
+  }
+  if (shared)
     for (const std::string& bytes : spec.share.allgather(w.out)) {
       Reader r(bytes);
       while (!r.done()) {
@@ -1116,10 +1111,11 @@ ToothResult optimise_teeth(const DesignProblem& p, const SolverSpec& spec, int c
         by_pair[i] = ToothCandidate{pick[i].first, pick[i].second, obj, st};
       }
     }
-    for (std::size_t i = 0; i < pick.size() && by_pair[i]; ++i) {
-      cand.push_back(*by_pair[i]);
-      if (stops(by_pair[i]->status)) break;
-    }
+  // Every pair's status and objective in order, up to the first run that stopped.
+  std::vector<ToothCandidate> cand;
+  for (std::size_t i = 0; i < pick.size() && by_pair[i]; ++i) {
+    cand.push_back(*by_pair[i]);
+    if (stops(by_pair[i]->status)) break;
   }
   // The winner as one process picks it; a pair another process ran is solved again here
   // (deterministic: the same result).

@@ -136,6 +136,10 @@ class DutyEvaluator final : public Evaluator {
   // The evaluations of the m designs in x (m = 1 for double and Jet; up to kLanes, one per
   // lane, for Lanes) into out[0..m).
   template <class T> void run(const T* x, Evaluation* out, int m) const;
+  // The duty and requirement points of the design with parameter values v, solved inverse with
+  // one kernel binding; Jets start from the double solutions `from` (one Newton step each).
+  template <class T>
+  std::vector<OperatingPoint<T>> solve(const std::array<T, kParameters>& v, const OperatingPoint<double>* from) const;
   const DesignProblem& p_;
   Objective objective_;
   std::optional<double> max_size_;
