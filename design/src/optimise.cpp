@@ -897,7 +897,13 @@ RunResult optimise(const Evaluator& ev, const FreeVariables& space, const Solver
     int start = -1;
   } best;
   std::vector<std::string> messages;
-  const std::exception_ptr e0_error = f.error;
+  // How the run stopped is the merged starts' to say (this process may have stopped on a
+  // start after the first stopped one), unless the first evaluation stopped it.
+  if (!outcomes.empty()) {
+    f.error = nullptr;
+    f.error_message.clear();
+    f.interrupted = false;
+  }
   f.evaluations = e0_evaluations;
   f.gradient_evaluations = 0;
   f.best_f = std::numeric_limits<double>::infinity();
@@ -931,7 +937,6 @@ RunResult optimise(const Evaluator& ev, const FreeVariables& space, const Solver
       best.start = o.sr.start;
     }
   }
-  if (e0_error) f.error = e0_error;
   res.evaluations = f.evaluations;
   res.gradient_evaluations = f.gradient_evaluations;
   res.best_start = std::max(0, best.start);
