@@ -45,8 +45,11 @@ if(CMAKE_BUILD_TYPE STREQUAL "Release")
   target_compile_options(hmt_tests PRIVATE -O1)
 endif()
 hmt_precompile(hmt_tests <vector> <string> <Eigen/Core> <ceres/jet.h> <nlohmann/json.hpp> <catch2/catch.hpp>)
-# main.cpp defines CATCH_CONFIG_MAIN before it includes Catch.
-set_source_files_properties(main.cpp PROPERTIES SKIP_PRECOMPILE_HEADERS ON SKIP_UNITY_BUILD_INCLUSION ON)
+# main.cpp defines CATCH_CONFIG_MAIN before it includes Catch. It is Catch's runner, not code
+# under test: at -O0 it compiles in a third of the time (CI time; it stays instrumented in the
+# sanitizer builds, so the inline functions it shares with the tests are checked either way).
+set_source_files_properties(main.cpp PROPERTIES SKIP_PRECOMPILE_HEADERS ON SKIP_UNITY_BUILD_INCLUSION ON
+                            COMPILE_OPTIONS "-O0;-g0")
 # CI time: the test sources compile in unity batches (they share Catch's and the models'
 # instantiations). Alone: test_cli.cpp, whose hmt() helper would meet namespace hmt, and the
 # two that include <ceres/ceres.h>, whose glog CHECK would replace Catch's in the files after.

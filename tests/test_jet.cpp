@@ -27,12 +27,47 @@ Transmission<T> make(const std::array<T, kN>& x, bool oc, const Fluid<double>& f
   return t;
 }
 
+// The forward solve through one kernel (circuit × the two Pourmovahed units): the forward
+// solve is not compiled for every pair of models in Jets (design/jet.hpp), and one pair shows
+// the kernel is generic over the scalar.
+template <class T>
+OperatingPoint<T> forward_one_kernel(const Transmission<T>& t, const T& w_e, const T& e_1, const T& e_2, Load load, const T& target) {
+  const auto b1 = bind(std::get<Pourmovahed<T>>(t.unit_1.loss_model), t.unit_1.displacement, t.fluid);
+  const auto b2 = bind(std::get<Pourmovahed<T>>(t.unit_2.loss_model), t.unit_2.displacement, t.fluid);
+  return std::visit(
+      [&](const auto& c) {
+        using K = SteadyStateKernel<std::decay_t<decltype(c)>, std::decay_t<decltype(b1)>, std::decay_t<decltype(b2)>, T>;
+        const K k{c, b1, b2, t.unit_1.displacement, t.unit_2.displacement, t.unit_1.max_speed, t.unit_2.max_speed, t.limits, {}};
+        return k.forward(w_e, e_1, e_2, load, target);
+      },
+      t.circuit);
+}
+
+double real_part(double x) { return x; }
+double real_part(const J& x) { return x.a; }
+
+// The inverse solve as the design layer differentiates it: in double, then, for Jets, one
+// Newton step in Jets from the double solution (solve_inverse_from_points).
 template <class T> std::array<T, 3> outputs(const std::array<T, kN>& x, bool oc, bool inverse) {
-  const Transmission<T> t = make(x, oc, Fluid<double>{0.028, 870, 1.6e9});
+  const Fluid<double> fluid{0.028, 870, 1.6e9};
+  const Transmission<T> t = make(x, oc, fluid);
   const T w_e(2000 * units::rpm);
-  const OperatingPoint<T> p = inverse ? solve_inverse(t, w_e, T(oc ? 80.0 : 140.0), Load::output_torque, T(900.0))
-                                      : solve_forward(t, w_e, T(0.7), T(1.0), Load::engine_torque, T(420.0));
-  return {inverse ? p.s : p.omega_o, p.dp, p.eta};
+  if (!inverse) {
+    const OperatingPoint<T> p = forward_one_kernel(t, w_e, T(0.7), T(1.0), Load::engine_torque, T(420.0));
+    return {p.omega_o, p.dp, p.eta};
+  }
+  const T w_o(oc ? 80.0 : 140.0), M_o(900.0);
+  std::array<double, kN> xd;
+  for (int k = 0; k < kN; ++k) xd[k] = real_part(x[k]);
+  const OperatingPoint<double> p0 = solve_inverse(make(xd, oc, fluid), real_part(w_e), real_part(w_o), Load::output_torque, real_part(M_o));
+  OperatingPoint<T> p;
+  if constexpr (std::is_same_v<T, double>) {
+    p = p0;
+  } else {
+    const T s0(p0.s), dp0(p0.dp);
+    solve_inverse_from_points(t, 1, &w_e, &w_o, Load::output_torque, &M_o, &s0, &dp0, &p);
+  }
+  return {p.s, p.dp, p.eta};
 }
 
 }  // namespace
