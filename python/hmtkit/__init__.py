@@ -16,24 +16,35 @@ The C++ core, from Python:
 - ``load_design_problem(path)`` reads a design problem: ``evaluate(x)``,
   ``evaluate_batch(X, threads)`` on the exact model, and ``optimise()`` (as ``hmt optimise``:
   the exact-model optimum).
+- ``load_cycle_problem(path)`` reads a work-cycle problem (as ``hmt simulate``); its
+  ``run(progress=None, check=True)`` returns the totals with the energy audit (the fields
+  of ``hmt simulate --format json``), the time series as NumPy arrays named and scaled as
+  the CSV's columns (``t_s``, ``v_kmh``, ``dp_bar``, …) and the summary text. Ctrl-C stops
+  a run (KeyboardInterrupt); a run that fails raises ``SimulationError`` unless
+  ``check=False``, which returns its status and message with the series so far.
 
 Errors carry the C++ messages: ``ProblemError`` and ``MapError`` (both ``ValueError``) for
-files, ``ValueError`` for arguments and options.
+files, ``ValueError`` for arguments and options, ``SimulationError`` (a ``RuntimeError``)
+for a cycle run that failed.
 """
 from ._hmtkit import (  # noqa: F401
+    CycleProblem,
     DesignProblem,
     LossModel,
     MapError,
     OptionError,
     ProblemError,
+    SimulationError,
     SteadyProblem,
     Transmission,
     __version__,
     fit_map,
     lanes,
+    load_cycle_problem,
     load_design_problem,
     load_steady_problem,
     native_build,
+    parse_cycle_problem,
     parse_steady_problem,
     regime_name,
     status_text,

@@ -1,13 +1,16 @@
 // hmtkit for Python (pybind11): the steady batch solve on NumPy arrays, loss models and fits,
-// design evaluation and optimisation. Documented in python/README.md; the Python-facing
+// design evaluation and optimisation, the work-cycle simulator. Documented in docs/library.md; the Python-facing
 // wrappers (argument checks, docstrings) are in python/hmtkit/__init__.py.
 //
 // Arrays: float64 1-D inputs that are C-contiguous are read in place (ForwardView); every
 // output column is a NumPy array over the solver's own buffer (moved, never copied).
 // Errors: the C++ messages unchanged — hmtkit.ProblemError (a ValueError) for files,
-// ValueError for options and arguments, RuntimeError for the rest.
+// ValueError for options and arguments, hmtkit.SimulationError (a RuntimeError) for a cycle
+// run that failed, RuntimeError for the rest.
+#include <atomic>
 #include <cmath>
 #include <memory>
+#include <stdexcept>
 #include <optional>
 #include <string>
 #include <vector>
@@ -21,6 +24,7 @@
 #include "hmt/design/optimise.hpp"
 #include "hmt/fitting/efficiency_map.hpp"
 #include "hmt/fitting/fit.hpp"
+#include "hmt/io/cycle_run.hpp"
 #include "hmt/io/design_problem.hpp"
 #include "hmt/io/problem.hpp"
 #include "hmt/io/steady_run.hpp"
@@ -351,6 +355,90 @@ py::dict optimise_design(const PyDesign& d, const std::string& solver, int start
   return out;
 }
 
+// ---- work cycles ----
+
+// A cycle run that did not reach the end (hmtkit.SimulationError): the message `hmt simulate`
+// prints, after the problem file.
+struct SimulationFailure : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+// JSON (the CLI's totals) as Python objects: dicts, lists, numbers, strings; null as NaN where
+// a number was not finite (number_or_null), None elsewhere.
+py::object to_python(const nlohmann::json& j) {
+  switch (j.type()) {
+    case nlohmann::json::value_t::object: {
+      py::dict d;
+      for (auto it = j.begin(); it != j.end(); ++it) d[py::str(it.key())] = to_python(it.value());
+      return d;
+    }
+    case nlohmann::json::value_t::array: {
+      py::list l;
+      for (const auto& x : j) l.append(to_python(x));
+      return l;
+    }
+    case nlohmann::json::value_t::string: return py::str(j.get<std::string>());
+    case nlohmann::json::value_t::boolean: return py::bool_(j.get<bool>());
+    case nlohmann::json::value_t::number_integer: return py::int_(j.get<long long>());
+    case nlohmann::json::value_t::number_unsigned: return py::int_(j.get<unsigned long long>());
+    case nlohmann::json::value_t::number_float: return py::float_(j.get<double>());
+    default: return py::none();
+  }
+}
+
+// One run of the problem's cycle, as `hmt simulate` makes it: status, message, totals (the
+// JSON totals), the time series as arrays named and scaled as the CSV's columns, the summary
+// text and the wall time. `progress(fraction)` about a hundred times; Ctrl-C stops the run
+// and raises KeyboardInterrupt. check: a run that failed raises SimulationError.
+py::dict run_cycle_problem(const io::CycleProblem& p, const py::object& progress, bool check) {
+  std::atomic<bool> cancel{false};
+  bool interrupted_by_signal = false;
+  std::exception_ptr callback_error;
+  const auto report = [&](double fraction) {
+    py::gil_scoped_acquire gil;
+    if (PyErr_CheckSignals() != 0) {
+      PyErr_Clear();
+      interrupted_by_signal = true;
+      cancel = true;
+      return;
+    }
+    if (progress.is_none() || callback_error) return;
+    try {
+      progress(fraction);
+    } catch (...) {
+      callback_error = std::current_exception();
+      cancel = true;
+    }
+  };
+  io::CycleRun r;
+  {
+    py::gil_scoped_release free_gil;
+    r = io::run_cycle(p, report, &cancel);
+  }
+  if (callback_error) std::rethrow_exception(callback_error);
+  if (interrupted_by_signal) {
+    PyErr_SetNone(PyExc_KeyboardInterrupt);
+    throw py::error_already_set();
+  }
+  if (check && !r.result.ok()) throw SimulationFailure(p.path + ": " + r.result.message);
+  py::dict d;
+  d["status"] = to_string(r.result.status);
+  d["message"] = r.result.message;
+  d["totals"] = to_python(io::totals_json(p, r));
+  py::dict series;
+  const auto& cols = r.result.columns;
+  const std::size_t n = cols.size(), rows = n ? r.result.rows.size() / n : 0;
+  for (std::size_t j = 0; j < n; ++j) {
+    Eigen::ArrayXd c(static_cast<Eigen::Index>(rows));
+    for (std::size_t i = 0; i < rows; ++i) c[Eigen::Index(i)] = r.result.rows[i * n + j] / cols[j].unit;
+    series[py::str(cols[j].name)] = take(std::move(c));
+  }
+  d["series"] = series;
+  d["summary"] = io::cycle_summary(p, r);
+  d["wall_s"] = r.wall_s;
+  return d;
+}
+
 }  // namespace
 
 PYBIND11_MODULE(_hmtkit, m) {
@@ -425,6 +513,20 @@ PYBIND11_MODULE(_hmtkit, m) {
   m.def("fit_map", &fit_map, py::arg("path"), py::arg("model"), py::arg("displacement_cm3"), py::arg("unit") = "auto",
         py::arg("viscosity_Pas") = 0.0278, py::arg("density_kgm3") = 870.0, py::arg("bulk_modulus_Pa") = 1.6e9,
         py::arg("folds") = 5, py::arg("seed") = 1u);
+
+  py::register_exception<SimulationFailure>(m, "SimulationError", PyExc_RuntimeError);
+  py::class_<io::CycleProblem>(m, "CycleProblem")
+      .def_readonly("name", &io::CycleProblem::name)
+      .def_readonly("path", &io::CycleProblem::path)
+      .def_readonly("description", &io::CycleProblem::description)
+      .def_readonly("source", &io::CycleProblem::source)
+      .def_property_readonly("duration_s", [](const io::CycleProblem& p) { return p.cycle.t_end; })
+      .def_property_readonly("has_trace", [](const io::CycleProblem& p) { return bool(p.cycle.trace); })
+      .def_property_readonly("machine", [](const io::CycleProblem& p) { return p.machine; })
+      .def("run", &run_cycle_problem, py::arg("progress") = py::none(), py::arg("check") = true);
+  m.def("load_cycle_problem", [](const std::string& path) { return io::load_cycle_problem(path); }, py::arg("path"));
+  m.def("parse_cycle_problem", [](const std::string& text, const std::string& path) { return io::parse_cycle_problem(text, path); },
+        py::arg("text"), py::arg("path") = "<string>");
 
   py::class_<PyDesign>(m, "DesignProblem")
       .def_property_readonly("kind", &design_kind)
