@@ -627,7 +627,8 @@ int run_optimise(const OptimiseArgs& args) {
   if (!front.empty()) {
     nlohmann::json f = nlohmann::json::array();
     for (const auto& q : front)
-      f.push_back({{"size_cm3", q.size_cm3}, {"loss_kW", q.loss_kW}, {"status", design::to_string(q.status)}, {"design", design_json(p, q.x)}});
+      f.push_back({{"size_cm3", q.size_cm3}, {"loss_kW", q.loss_kW}, {"loss_kW_smoothed", q.loss_kW_smoothed},
+                   {"status", design::to_string(q.status)}, {"design", design_json(p, q.x)}});
     j["pareto"] = f;
   }
   if (p.pareto_points >= 3) {
@@ -708,8 +709,11 @@ int run_optimise(const OptimiseArgs& args) {
   if (!n_active) std::cout << "    none\n";
   for (const auto& dgn : r.diagnosis) std::cout << "  not met: " << dgn << "\n";
   if (!front.empty()) {
-    std::cout << "\n  Pareto front (ε-constraint on V_1 + V_2):\n     size cm³/rev   loss kW\n";
-    for (const auto& q : front) std::cout << fmt::format("     {:>12.1f} {:>9.3f}\n", q.size_cm3, q.loss_kW);
+    std::cout << "\n  Pareto front (ε-constraint on V_1 + V_2; exact model, the smoothed optimum's loss beside):\n"
+                 "     size cm³/rev   loss kW   smoothed\n";
+    for (const auto& q : front)
+      std::cout << fmt::format("     {:>12.1f} {:>9.3f} {:>10.3f}{}\n", q.size_cm3, q.loss_kW, q.loss_kW_smoothed,
+                               q.status == design::RunStatus::infeasible ? "  infeasible on the exact model" : "");
   }
   std::cout << "\n  wrote " << *json_path;
   for (const auto& f : pngs) std::cout << ", " << f;

@@ -189,6 +189,19 @@ TEST_CASE("The Pareto front of loss against size is monotone", "[design][pareto]
     CHECK(front[i].loss_kW <= front[i - 1].loss_kW + 1e-6 * front[i - 1].loss_kW);
   }
   CHECK(front.back().loss_kW < front.front().loss_kW);
+  // Every point on the exact model: feasible there within its size, its loss the exact one,
+  // and the front's end the loss optimum's exact polish (what `hmt optimise` reports).
+  const DutyEvaluator exact(p, Objective::loss, std::nullopt, false);
+  for (const ParetoPoint& q : front) {
+    INFO("size " << q.size_cm3);
+    const Evaluation e = exact.evaluate(q.x.data(), false);
+    REQUIRE(e.solved);
+    CHECK(e.max_violation() <= kFeasibilityTolerance);
+    CHECK(e.objective == q.loss_kW);
+    CHECK(e.size_cm3 == q.size_cm3);
+  }
+  const RunResult best = optimise(DutyEvaluator(p, Objective::loss), p.space, spec);
+  CHECK(front.back().loss_kW == exact_optimum(p, best, spec, Objective::loss, std::nullopt).eval.objective);
 }
 
 TEST_CASE("A planetary by members and teeth makes k-ratios that satisfy Willis", "[design][planetary]") {

@@ -125,6 +125,7 @@ struct Attempt {
   std::string message;
   int iterations = 0;
   std::vector<BackendStatus> backend;  // every solver call, in order
+  bool second_order = false;           // Ipopt with the differenced Hessian
 };
 
 // ---------------- Ipopt ----------------
@@ -311,15 +312,20 @@ std::string ipopt_status_name(Ipopt::ApplicationReturnStatus st) {
 // Ipopt with second derivatives by differences where the evaluator says gradients are cheap
 // (Newton steps: a fraction of L-BFGS's iterations, and Ipopt's own work per iteration — MUMPS,
 // its timers — outweighs a steady evaluation's microseconds); else its L-BFGS approximation.
-Attempt run_ipopt(Scaled& f, const std::vector<double>& z0, const SolverSpec& spec) {
-  const bool hessian = f.cheap() && f.n() <= kMaxFree;
+// second_order = false: L-BFGS whatever the evaluator.
+Attempt run_ipopt(Scaled& f, const std::vector<double>& z0, const SolverSpec& spec, bool second_order = true) {
+  const bool hessian = second_order && f.cheap() && f.n() <= kMaxFree;
   Ipopt::SmartPtr<DesignNlp> nlp = new DesignNlp(f, z0, hessian);
   Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
   auto o = app->Options();
   o->SetIntegerValue("print_level", 0);
   o->SetStringValue("sb", "yes");
   if (!hessian) o->SetStringValue("hessian_approximation", "limited-memory");
-  o->SetStringValue("mu_strategy", "adaptive");
+  // Monotone barrier from μ = 0.01 (Ipopt's default start is 0.1): the starts lie inside the
+  // box, and on the shipped problems this takes 40 % less wall time than the adaptive rule
+  // (docs/benchmarks/optimise-epyc-2core-stop18.txt).
+  o->SetStringValue("mu_strategy", "monotone");
+  o->SetNumericValue("mu_init", 0.01);
   o->SetNumericValue("tol", spec.tolerance);
   o->SetNumericValue("constr_viol_tol", 1e-8);
   o->SetNumericValue("acceptable_tol", 1e-6);
@@ -337,6 +343,7 @@ Attempt run_ipopt(Scaled& f, const std::vector<double>& z0, const SolverSpec& sp
   a.max_evaluations = st == Ipopt::Maximum_Iterations_Exceeded;
   a.message = ipopt_status_name(st);
   a.backend.push_back({"ipopt", int(st), a.message});
+  a.second_order = hessian;
   return a;
 }
 
@@ -472,6 +479,23 @@ Attempt run_nlopt_one(Scaled& f, const std::string& name, const std::vector<doub
   return a;
 }
 
+// A start at which the design cannot carry its duty (no steady solution at some point) gives
+// a gradient-based solver nothing to start from (Ipopt stops at once with
+// Invalid_Number_Detected): such a start is pulled halfway toward the problem's own start,
+// up to six times, and kept as it is if none of those solves. Deterministic: the same
+// points for any process.
+std::vector<double> solvable_start(Scaled& f, const std::vector<double>& home, const std::vector<double>& z) {
+  if (f.eval(z.data(), false).solved) return z;
+  std::vector<double> y(z.size());
+  double t = 1.0;
+  for (int halving = 0; halving < 6; ++halving) {
+    t *= 0.5;
+    for (std::size_t i = 0; i < z.size(); ++i) y[i] = home[i] + t * (z[i] - home[i]);
+    if (f.eval(y.data(), false).solved) return y;
+  }
+  return z;
+}
+
 // COBYLA from z, restarted from its own result while that still improves: a
 // derivative-free polish that also settles on kinks (an optimum where a duty point sits
 // exactly at lockup is one with constant-efficiency units).
@@ -498,7 +522,12 @@ Attempt polish(Scaled& f, const std::vector<double>& z, const SolverSpec& spec_i
 }  // namespace
 
 ExactOptimum exact_optimum(const DesignProblem& p, const RunResult& smoothed, const SolverSpec& spec) {
-  const DutyEvaluator exact(p, p.objective, std::nullopt, false);
+  return exact_optimum(p, smoothed, spec, p.objective, std::nullopt);
+}
+
+ExactOptimum exact_optimum(const DesignProblem& p, const RunResult& smoothed, const SolverSpec& spec, Objective objective,
+                           std::optional<double> max_size_cm3) {
+  const DutyEvaluator exact(p, objective, max_size_cm3, false);
   ExactOptimum out;
   out.x = smoothed.x;
   out.smoothed_objective = smoothed.eval.objective;
@@ -807,8 +836,19 @@ RunResult optimise(const Evaluator& ev, const FreeVariables& space, const Solver
     try {
       if (spec.progress && starts.size() > 1 && std::chrono::duration<double>(Clock::now() - t0).count() > 1.0)
         spec.progress(fmt::format("start {}/{}", k + 1, starts.size()));
+      const std::vector<double> z0 = k == 0 ? starts[k] : solvable_start(f, starts[0], starts[k]);
       if (kind == SolverKind::ipopt) {
-        a = run_ipopt(f, starts[k], spec);
+        a = run_ipopt(f, z0, spec);
+        if (!a.converged && !f.stopped() && a.second_order) {
+          // Far from an optimum the differenced Hessian of the smoothed model can lead Ipopt
+          // astray (into restoration, or round the iteration limit) where its L-BFGS
+          // approximation does not: L-BFGS from the same start before anything slower.
+          Attempt b = run_ipopt(f, z0, spec, false);
+          b.backend.back().solver = "ipopt:limited-memory";
+          b.backend.insert(b.backend.begin(), a.backend.begin(), a.backend.end());
+          b.message = a.message + "; limited-memory: " + b.message;
+          a = std::move(b);
+        }
         if (!a.converged && !f.stopped()) {
           // Ipopt stops short of an optimum on a kink (Restoration_Failed and the like): a
           // derivative-free polish from its point decides, and is named in the status.
@@ -827,7 +867,7 @@ RunResult optimise(const Evaluator& ev, const FreeVariables& space, const Solver
       } else if (kind == SolverKind::nlopt) {
         // DIRECT-L is deterministic and ignores the start: one global search, polished from
         // the best feasible point it saw; further starts are polished from where they are.
-        std::vector<double> from = starts[k];
+        std::vector<double> from = z0;
         std::string global_message;
         std::vector<BackendStatus> global_backend;
         if (k == 0) {
@@ -853,7 +893,7 @@ RunResult optimise(const Evaluator& ev, const FreeVariables& space, const Solver
         a.message = global_message + a.message;
         a.backend.insert(a.backend.begin(), global_backend.begin(), global_backend.end());
       } else {
-        a = run_nlopt_one(f, algorithm, starts[k], spec, f_scale,
+        a = run_nlopt_one(f, algorithm, z0, spec, f_scale,
                           spec.max_evaluations > 0 ? spec.max_evaluations : (is_global(algorithm) ? 4000 : 3000));
       }
       o.sr.message = a.message;
@@ -988,7 +1028,20 @@ RunResult optimise(const Evaluator& ev, const FreeVariables& space, const Solver
 
 ParetoFront pareto_front(const DesignProblem& p, const SolverSpec& spec, int points) {
   ParetoFront out;
-  const auto point = [&](const RunResult& r) { return ParetoPoint{r.eval.size_cm3, r.eval.loss_kW, r.x, r.status}; };
+  // A point on the exact model: its smoothed optimum polished under the same cap.
+  const auto point = [&](const RunResult& r, std::optional<double> cap) {
+    ParetoPoint q{r.eval.size_cm3, r.eval.loss_kW, r.x, r.status, r.eval.loss_kW};
+    if (r.x.size() != std::size_t(p.space.n_free()) || !r.eval.solved) return q;
+    const ExactOptimum e = exact_optimum(p, r, spec, Objective::loss, cap);
+    if (!(e.eval.solved && e.eval.max_violation() <= kFeasibilityTolerance)) {
+      q.status = RunStatus::infeasible;
+      return q;
+    }
+    q.size_cm3 = e.eval.size_cm3;
+    q.loss_kW = e.eval.loss_kW;
+    q.x = e.x;
+    return q;
+  };
   // An evaluation error or an interruption ends the sweep.
   const auto stopped = [&](const RunResult& r) {
     if (r.status != RunStatus::evaluation_error && r.status != RunStatus::interrupted) return false;
@@ -1002,14 +1055,20 @@ ParetoFront pareto_front(const DesignProblem& p, const SolverSpec& spec, int poi
   const RunResult best = optimise(by_loss, p.space, spec);
   if (stopped(best)) return out;
   if (!small.is_success() || !best.is_success()) {
-    if (small.is_success()) out.points.push_back(point(small));
-    if (best.is_success()) out.points.push_back(point(best));
+    if (small.is_success()) out.points.push_back(point(small, small.eval.size_cm3 * (1.0 + 1e-9)));
+    if (best.is_success()) out.points.push_back(point(best, std::nullopt));
     out.status = small.is_success() ? best.status : small.status;
     return out;
   }
   // The loss at the smallest size: minimise loss with the size held there.
   std::vector<double> from = small.x;
   const double s0 = small.eval.size_cm3, s1 = best.eval.size_cm3;
+  // The exact model's smallest feasible size may lie a little above the smoothed one's: its
+  // points are polished under caps no smaller.
+  const ExactOptimum smallest = exact_optimum(p, small, spec, Objective::size, std::nullopt);
+  const double s0_exact = smallest.eval.solved && smallest.eval.max_violation() <= kFeasibilityTolerance
+                              ? std::max(s0, smallest.eval.size_cm3)
+                              : s0;
   for (int k = 0; k < points - 1; ++k) {
     const double cap = s0 + (s1 - s0) * double(k) / double(points - 1);
     const DutyEvaluator ev(p, Objective::loss, cap * (1.0 + 1e-9));
@@ -1018,12 +1077,12 @@ ParetoFront pareto_front(const DesignProblem& p, const SolverSpec& spec, int poi
     const RunResult r = optimise(ev, p.space, s);
     if (stopped(r)) return out;
     if (r.is_success()) {
-      out.points.push_back(point(r));
+      out.points.push_back(point(r, std::max(cap, s0_exact) * (1.0 + 1e-9)));
       from = r.x;
     }
     if (spec.progress) spec.progress(fmt::format("pareto point {}/{}: size ≤ {:.1f} cm³/rev", k + 1, points, cap));
   }
-  out.points.push_back(point(best));
+  out.points.push_back(point(best, std::nullopt));
   return out;
 }
 

@@ -158,14 +158,22 @@ struct ExactOptimum {
   std::vector<std::string> kinks;
 };
 ExactOptimum exact_optimum(const DesignProblem& p, const RunResult& smoothed, const SolverSpec& spec);
+// The same for another objective than the problem's, under an extra size cap V_1 + V_2 ≤
+// max_size_cm3 (a Pareto point: the loss at a size).
+ExactOptimum exact_optimum(const DesignProblem& p, const RunResult& smoothed, const SolverSpec& spec, Objective objective,
+                           std::optional<double> max_size_cm3);
 
 // Pareto front of duty loss against installed size V_1 + V_2 by the ε-constraint
 // method: the smallest feasible size, the loss optimum, and points − 2 sizes evenly
-// between, each minimising loss under V_1 + V_2 ≤ size (warm-started from its neighbour).
+// between, each minimising loss under V_1 + V_2 ≤ size (warm-started from its neighbour's
+// smoothed optimum). Each point is reported on the exact model, polished from its smoothed
+// optimum under its cap as the main optimum is (exact_optimum), so that the loss optimum
+// at the front's end is the optimum `hmt optimise` reports for a loss objective.
 struct ParetoPoint {
-  double size_cm3, loss_kW;
+  double size_cm3, loss_kW;   // exact model
   std::vector<double> x;
-  RunStatus status;
+  RunStatus status;           // infeasible where the exact model holds no feasible design at the cap
+  double loss_kW_smoothed = 0;  // the smoothed optimum's
 };
 // A run that ends in an evaluation error or an interruption stops the sweep: `status` and
 // `error` then say so, and `points` holds the points found before.
