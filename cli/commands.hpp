@@ -6,6 +6,8 @@
 
 #include <CLI/CLI.hpp>
 
+#include "hmt/input_file.hpp"
+
 namespace hmt::cli {
 
 inline constexpr int kExitBadInput = 2;  // malformed problem, unknown key, infeasible request...
@@ -15,8 +17,8 @@ inline constexpr int kExitInfeasible = 3;  // a design problem with no feasible 
 // The largest input file a command reads whole: a quarter of the memory available now
 // (HMT_MEMORY_LIMIT_MB, when set, stands for the available memory: for tests and shared machines).
 std::uintmax_t input_size_limit();
-// The memory a command may plan to hold [bytes]: the available memory (or HMT_MEMORY_LIMIT_MB), less a margin.
-std::uintmax_t memory_budget();
+// The memory a command may plan to hold: hmt::memory_budget() (input_file.hpp).
+using hmt::memory_budget;
 
 std::function<int()> add_steady(CLI::App& app);
 std::function<int()> add_fit(CLI::App& app);

@@ -13,16 +13,6 @@
 
 namespace hmt::cli {
 
-std::uintmax_t memory_budget() {
-  if (const char* mb = std::getenv("HMT_MEMORY_LIMIT_MB")) {
-    char* end = nullptr;
-    const double v = std::strtod(mb, &end);
-    if (end != mb && v > 0) return std::uintmax_t(v * 1e6);
-  }
-  const std::uintmax_t avail = available_memory();
-  return avail > 0 ? avail / 10 * 8 : std::uintmax_t(4) << 30;  // 80 %; 4 GiB if unknown
-}
-
 std::uintmax_t input_size_limit() { return memory_budget() / 4; }
 
 }  // namespace hmt::cli

@@ -1,6 +1,7 @@
 #include "hmt/input_file.hpp"
 
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -65,6 +66,16 @@ std::uintmax_t available_memory() {
   while (in >> key >> kb >> unit)
     if (key == "MemAvailable:") return kb * 1024;
   return 0;
+}
+
+std::uintmax_t memory_budget() {
+  if (const char* mb = std::getenv("HMT_MEMORY_LIMIT_MB")) {
+    char* end = nullptr;
+    const double v = std::strtod(mb, &end);
+    if (end != mb && v > 0) return std::uintmax_t(v * 1e6);
+  }
+  const std::uintmax_t avail = available_memory();
+  return avail > 0 ? avail / 10 * 8 : std::uintmax_t(4) << 30;  // 80 %; 4 GiB if unknown
 }
 
 }  // namespace hmt

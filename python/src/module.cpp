@@ -12,6 +12,7 @@
 #include <memory>
 #include <stdexcept>
 #include <optional>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -24,6 +25,7 @@
 #include "hmt/design/optimise.hpp"
 #include "hmt/fitting/efficiency_map.hpp"
 #include "hmt/fitting/fit.hpp"
+#include "hmt/input_file.hpp"
 #include "hmt/io/cycle_run.hpp"
 #include "hmt/io/design_problem.hpp"
 #include "hmt/io/problem.hpp"
@@ -391,6 +393,14 @@ py::object to_python(const nlohmann::json& j) {
 // text and the wall time. `progress(fraction)` about a hundred times; Ctrl-C stops the run
 // and raises KeyboardInterrupt. check: a run that failed raises SimulationError.
 py::dict run_cycle_problem(const io::CycleProblem& p, const py::object& progress, bool check) {
+  // The series is held by rows and again as arrays: refused before the run, as by `hmt simulate`.
+  const double need = 2.0 * series_bytes(p.cycle, p.options), budget = double(memory_budget());
+  if (need > budget) {
+    std::ostringstream m;
+    m << p.path << ": simulation.output_interval_s = " << p.options.output_interval << ": the time series of " << p.cycle.t_end
+      << " s needs " << bytes_text(need) << " of memory, " << bytes_text(budget) << " are available";
+    throw std::invalid_argument(m.str());
+  }
   std::atomic<bool> cancel{false};
   bool interrupted_by_signal = false;
   std::exception_ptr callback_error;

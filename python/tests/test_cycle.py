@@ -97,3 +97,12 @@ def test_a_failed_run_raises_or_reports(problems):
     assert "did not converge" in r["message"]
     assert 0 < r["totals"]["t_end_s"] < p.duration_s
     assert r["series"]["t_s"][-1] <= r["totals"]["t_end_s"]
+
+
+def test_a_series_beyond_the_memory_budget_is_refused(problems, monkeypatch):
+    p = hmtkit.load_cycle_problem(str(problems / "thesis_scenario_1.toml"))
+    monkeypatch.setenv("HMT_MEMORY_LIMIT_MB", "0.01")  # 10 kB: the 601-row series needs more
+    with pytest.raises(ValueError, match=r"thesis_scenario_1\.toml: simulation\.output_interval_s = 0\.1: .* needs .* of memory"):
+        p.run()
+    monkeypatch.delenv("HMT_MEMORY_LIMIT_MB")
+    assert p.run()["status"] == "ok"

@@ -16,6 +16,11 @@ bool read_input_file(const std::string& path, const std::string& what, std::uint
 // The memory the machine can give now (Linux MemAvailable) [bytes]; 0 if unknown.
 std::uintmax_t available_memory();
 
+// What one run may hold [bytes]: HMT_MEMORY_LIMIT_MB if set, else 80 % of available_memory()
+// (4 GiB if unknown). The commands and the Python module refuse an output larger than this
+// before they compute it.
+std::uintmax_t memory_budget();
+
 // "1.5 GB", "320 MB", "12 kB".
 std::string bytes_text(double bytes);
 
