@@ -78,6 +78,30 @@ TEST_CASE("Batch inverse evaluation equals the scalar loop to round-off", "[batc
   require_same(batch, scalar, 1e-9);
 }
 
+TEST_CASE("A batch beyond the caches (streamed stores) equals the scalar loop", "[batch]") {
+  Rng r(450);
+  const Transmission<double> t = random_transmission(r, true, LossKind::pourmovahed, true);
+  // 40 001 points × 32 columns = 10 MB: past the size at which the table is streamed.
+  const ForwardBatch in = random_forward(r, 40001, Load::output_torque);
+  PointTable batch, scalar;
+  evaluate(t, in, batch);
+  evaluate_scalar(t, in, scalar);
+  for_each_field(
+      [&](const char* name, const Eigen::ArrayXd& x, const Eigen::ArrayXd& y) {
+        INFO("field " << name);
+        REQUIRE(x.size() == y.size());
+        double worst = 0;
+        Eigen::Index nan_mismatch = 0;
+        for (Eigen::Index i = 0; i < x.size(); ++i) {
+          if (std::isnan(x[i]) || std::isnan(y[i])) nan_mismatch += std::isnan(x[i]) != std::isnan(y[i]);
+          else worst = std::max(worst, std::abs(x[i] - y[i]) / std::max(1.0, std::max(std::abs(x[i]), std::abs(y[i]))));
+        }
+        CHECK(nan_mismatch == 0);
+        CHECK(worst <= (std::string(name) == "iterations" ? 1.0 : 1e-9));
+      },
+      batch, scalar);
+}
+
 TEST_CASE("Batch results do not depend on the thread count", "[batch][threads]") {
   Rng r(600);
   const Transmission<double> t = random_transmission(r, true, LossKind::pourmovahed, true);

@@ -1,8 +1,11 @@
 #include "hmt/batch.hpp"
 
 #include <algorithm>
+#include <cstdint>
 #include <stdexcept>
 #include <string>
+
+#include <immintrin.h>
 
 #include "hmt/parallel.hpp"
 
@@ -20,14 +23,59 @@ inline Lanes load_lanes(const double* a, Index i, Index m) {
 }
 inline Lanes load_lanes(const Eigen::ArrayXd& a, Index i, Index m) { return load_lanes(a.data(), i, m); }
 
-inline void store_lanes(PointTable& out, const OperatingPoint<Lanes>& op, Index i, Index m) {
+// A lane packet written past the caches (non-temporal): a table larger than the caches is
+// otherwise read from memory before it is written (read for ownership), doubling the traffic
+// of a batch whose ~20 output columns outweigh its inputs. Unaligned columns store normally.
+HMT_INLINE void stream(double* p, const Lanes& v) {
+  const auto at = reinterpret_cast<std::uintptr_t>(p);
+#if defined(__AVX512F__)
+  if constexpr (kLanes == 8)
+    if (at % 64 == 0) {
+      _mm512_stream_pd(p, reinterpret_cast<const __m512d&>(v.v));
+      return;
+    }
+#endif
+#if defined(__AVX__)
+  if constexpr (kLanes == 4)
+    if (at % 32 == 0) {
+      _mm256_stream_pd(p, reinterpret_cast<const __m256d&>(v.v));
+      return;
+    }
+#endif
+  if (at % 16 != 0) {
+    v.store(p);
+    return;
+  }
+  for (int j = 0; j < kLanes; j += 2) {
+    __m128d x;
+    __builtin_memcpy(&x, reinterpret_cast<const char*>(&v.v) + 8 * j, 16);
+    _mm_stream_pd(p + j, x);
+  }
+}
+
+// Tables beyond this size are streamed [bytes].
+constexpr double kStreamBytes = 8e6;
+
+template <bool Stream> inline void store_lanes(PointTable& out, const OperatingPoint<Lanes>& op, Index i, Index m) {
   for_each_field(
       [&](const char*, Eigen::ArrayXd& col, const Lanes& v) {
-        if (m == kLanes) v.store(col.data() + i);
-        else
+        if (m == kLanes) {
+          if constexpr (Stream) stream(col.data() + i, v);
+          else v.store(col.data() + i);
+        } else {
           for (Index j = 0; j < m; ++j) col[i + j] = v[int(j)];
+        }
       },
       out, op);
+}
+inline void store_lanes(PointTable& out, const OperatingPoint<Lanes>& op, Index i, Index m) { store_lanes<false>(out, op, i, m); }
+
+// Bytes of a table of n points.
+double table_bytes(Index n) {
+  int fields = 0;
+  OperatingPoint<double> op;
+  for_each_field([&](const char*, const double&) { ++fields; }, op);
+  return double(n) * fields * sizeof(double);
 }
 
 inline void store_scalar(PointTable& out, const OperatingPoint<double>& op, Index i) {
@@ -94,14 +142,17 @@ bool run_batch(const Transmission<double>& t, const View& in, PointTable& out, c
   const Index n = in.n;
   resize(out, n);
   const int threads = batch_threads(n, o);
+  const bool streamed = table_bytes(n) > kStreamBytes;
   return with_kernel(t, o.solver, [&](const auto& k) {
     return parallel_for(
         std::size_t(n), threads, std::size_t(kLanes) * 64,
         [&](std::size_t b, std::size_t e) {
           for (Index i = Index(b); i < Index(e); i += kLanes) {
             const Index m = std::min<Index>(kLanes, Index(e) - i);
-            store_lanes(out, solve_lanes(k, in, i, m), i, m);
+            if (streamed) store_lanes<true>(out, solve_lanes(k, in, i, m), i, m);
+            else store_lanes<false>(out, solve_lanes(k, in, i, m), i, m);
           }
+          if (streamed) _mm_sfence();  // the streamed stores are seen before the join
         },
         o.cancel);
   });
