@@ -121,7 +121,15 @@ template <class T> void DutyEvaluator::run(const T* x, Evaluation* out, int m) c
   std::array<bool, kLanes> unsolved{};
   for (const OperatingPoint<T>& op : ops)
     for (int k = 0; k < m; ++k) unsolved[k] = unsolved[k] || (int(num::to_double(op.status, k)) & status::unsolved);
-  std::vector<T> g, value, bound;
+  // Constraint values and bounds are reported, not differentiated: in Jets only their value
+  // parts are computed (R = double), the constraints g themselves carry the derivatives.
+  using R = std::conditional_t<std::is_same_v<T, Jet>, double, T>;
+  const auto val = [](const T& y) -> R {
+    if constexpr (std::is_same_v<T, Jet>) return y.a;
+    else return y;
+  };
+  std::vector<T> g;
+  std::vector<R> value, bound;
   T loss(0.0);
   double weight = 0;
   const T n1 = rated_speed<T>(r, true, v[3]), n2 = rated_speed<T>(r, false, v[4]);
@@ -131,32 +139,32 @@ template <class T> void DutyEvaluator::run(const T* x, Evaluation* out, int m) c
     loss = loss + d.weight * op.P_loss;
     weight += d.weight;
     if (std::isfinite(r.dp_max)) {
-      value.push_back(T(num::abs(op.dp) / units::bar));
-      bound.push_back(T(r.dp_max / units::bar));
+      value.push_back(R(num::abs(val(op.dp)) / units::bar));
+      bound.push_back(R(r.dp_max / units::bar));
       g.push_back(T(num::abs(op.dp) / r.dp_max - 1.0));
     }
     if (r.speed_law != SpeedLaw::none) {
-      value.push_back(T(num::abs(op.omega_1) / units::rpm));
-      bound.push_back(T(n1 / units::rpm));
+      value.push_back(R(num::abs(val(op.omega_1)) / units::rpm));
+      bound.push_back(R(val(n1) / units::rpm));
       g.push_back(T(num::abs(op.omega_1) / n1 - 1.0));
-      value.push_back(T(num::abs(op.omega_2) / units::rpm));
-      bound.push_back(T(n2 / units::rpm));
+      value.push_back(R(num::abs(val(op.omega_2)) / units::rpm));
+      bound.push_back(R(val(n2) / units::rpm));
       g.push_back(T(num::abs(op.omega_2) / n2 - 1.0));
     }
-    value.push_back(T(num::abs(op.s)));
-    bound.push_back(T(2.0));
+    value.push_back(R(num::abs(val(op.s))));
+    bound.push_back(R(2.0));
     g.push_back(T(num::abs(op.s) / 2.0 - 1.0));
     if (std::isfinite(r.engine_power)) {
-      value.push_back(T(op.P_in / units::kW));
-      bound.push_back(T(r.engine_power / units::kW));
+      value.push_back(R(val(op.P_in) / units::kW));
+      bound.push_back(R(r.engine_power / units::kW));
       g.push_back(T(op.P_in / r.engine_power - 1.0));
     }
   }
   // Lockup vehicle speed at the duty's engine speed.
   const T v_lock = lockup_ratio_of<T>(s, v) * T(r.lockup_engine_speed) * radius / i_fr;
-  const auto add = [&](const T& val, double bnd, const T& gj) {
-    value.push_back(val);
-    bound.push_back(T(bnd));
+  const auto add = [&](const T& x, double bnd, const T& gj) {
+    value.push_back(val(x));
+    bound.push_back(R(bnd));
     g.push_back(gj);
   };
   if (r.lockup_low) add(T(v_lock / units::kmh), *r.lockup_low / units::kmh, T(1.0 - v_lock / *r.lockup_low));
@@ -169,7 +177,7 @@ template <class T> void DutyEvaluator::run(const T* x, Evaluation* out, int m) c
     Evaluation& e = out[k];
     e = Evaluation{};
     if (unsolved[k]) continue;
-    const auto at = [k](const T& y) { return num::to_double(y, k); };
+    const auto at = [k](const auto& y) { return num::to_double(y, k); };
     e.solved = true;
     e.objective = at(f);
     e.loss_kW = at(loss_kW);
@@ -179,8 +187,8 @@ template <class T> void DutyEvaluator::run(const T* x, Evaluation* out, int m) c
     e.value.reserve(value.size());
     e.bound.reserve(bound.size());
     for (const T& y : g) e.g.push_back(at(y));
-    for (const T& y : value) e.value.push_back(at(y));
-    for (const T& y : bound) e.bound.push_back(at(y));
+    for (const R& y : value) e.value.push_back(at(y));
+    for (const R& y : bound) e.bound.push_back(at(y));
     if constexpr (std::is_same_v<T, Jet>) set_derivatives(e, f, g, s.n_free());
   }
 }
