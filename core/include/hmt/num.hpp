@@ -92,6 +92,20 @@ template <> struct mask_of<Lanes> { using type = LaneMask; };
 template <class V> struct mask_of<Dual<V>> { using type = typename mask_of<V>::type; };
 template <class T> using mask_t = typename mask_of<T>::type;
 
+// Derivative parts of a Dual<V>: V for double and Lanes; double for a ceres::Jet (anything
+// with a value part `.a`). The Newton solvers need the Jacobian in (x, p) only at the value:
+// a Jet step x − J⁻¹r with J from the value parts has the derivative part −J⁻¹∂r/∂θ at the
+// point it starts from, the implicit function's derivative (newton2), and its Jacobian costs
+// doubles instead of Jets.
+template <class V, class = void> struct deriv_of { using type = V; };
+template <class V> struct deriv_of<V, std::void_t<decltype(std::declval<const V&>().a)>> { using type = double; };
+template <class V> using deriv_t = typename deriv_of<V>::type;
+// The value part of x as a derivative coefficient (a Jet's .a; anything else itself).
+template <class S> HMT_INLINE auto dpart(const S& x) {
+  if constexpr (std::is_same_v<typename deriv_of<S>::type, double> && !std::is_floating_point_v<S>) return double(x.a);
+  else return x;
+}
+
 // Underlying "value" type: Dual<V> -> V, everything else itself.
 template <class T> struct value_type_of { using type = T; };
 template <class V> struct value_type_of<Dual<V>> { using type = V; };
@@ -173,12 +187,13 @@ template <class T> HMT_INLINE T sqrt(const T& x) {
   }
   else if constexpr (is_dual_v<T>) {
     using V = value_t<T>;
+    using Dv = deriv_t<V>;
     const V s = num::sqrt(x.v);  // qualified: ADL would pick ceres::sqrt for a Jet, NaN slope at 0
     // d sqrt = dx / (2 sqrt x); at x = 0 the slope is infinite: use 0 (Newton only).
-    const V two_s = constant<V>(2.0) * s;
-    const auto pos = gt(s, constant<V>(0.0));
-    const V zero = constant<V>(0.0);
-    return T{s, select(pos, V(x.d0 / two_s), zero), select(pos, V(x.d1 / two_s), zero)};
+    const Dv two_s = constant<Dv>(2.0) * dpart(s);
+    const auto pos = gt(two_s, constant<Dv>(0.0));
+    const Dv zero = constant<Dv>(0.0);
+    return T{s, select(pos, Dv(x.d0 / two_s), zero), select(pos, Dv(x.d1 / two_s), zero)};
   } else {
     // ceres::Jet: at x = 0 its slope dx/(2√x) is 0/0 even for a constant x; use 0 as above.
     if (to_double(x) == 0.0) return T(0.0);
@@ -238,29 +253,38 @@ template <class T> HMT_INLINE mask_t<T> isfinite(const T& x) {
   else { using std::isfinite; return isfinite(x); }
 }
 
-// ---- Dual<V>: value and two directional derivatives ----
+// ---- Dual<V>: value and two directional derivatives (of type deriv_t<V>) ----
 template <class V> struct Dual {
-  V v, d0, d1;
-  Dual() : v(constant<V>(0.0)), d0(constant<V>(0.0)), d1(constant<V>(0.0)) {}
-  explicit Dual(const V& value) : v(value), d0(constant<V>(0.0)), d1(constant<V>(0.0)) {}
-  Dual(const V& value, const V& a, const V& b) : v(value), d0(a), d1(b) {}
+  using Dv = deriv_t<V>;
+  V v;
+  Dv d0, d1;
+  Dual() : v(constant<V>(0.0)), d0(constant<Dv>(0.0)), d1(constant<Dv>(0.0)) {}
+  explicit Dual(const V& value) : v(value), d0(constant<Dv>(0.0)), d1(constant<Dv>(0.0)) {}
+  Dual(const V& value, const Dv& a, const Dv& b) : v(value), d0(a), d1(b) {}
   static Dual variable(const V& value, int direction) {
     Dual r(value);
-    (direction == 0 ? r.d0 : r.d1) = constant<V>(1.0);
+    (direction == 0 ? r.d0 : r.d1) = constant<Dv>(1.0);
     return r;
   }
 };
 
-template <class V> HMT_INLINE Dual<V> operator-(const Dual<V>& a) { return {V(-a.v), V(-a.d0), V(-a.d1)}; }
-template <class V> HMT_INLINE Dual<V> operator+(const Dual<V>& a, const Dual<V>& b) { return {V(a.v + b.v), V(a.d0 + b.d0), V(a.d1 + b.d1)}; }
-template <class V> HMT_INLINE Dual<V> operator-(const Dual<V>& a, const Dual<V>& b) { return {V(a.v - b.v), V(a.d0 - b.d0), V(a.d1 - b.d1)}; }
+template <class V> using dv_t = typename Dual<V>::Dv;
+template <class V> HMT_INLINE Dual<V> operator-(const Dual<V>& a) { return {V(-a.v), dv_t<V>(-a.d0), dv_t<V>(-a.d1)}; }
+template <class V> HMT_INLINE Dual<V> operator+(const Dual<V>& a, const Dual<V>& b) {
+  return {V(a.v + b.v), dv_t<V>(a.d0 + b.d0), dv_t<V>(a.d1 + b.d1)};
+}
+template <class V> HMT_INLINE Dual<V> operator-(const Dual<V>& a, const Dual<V>& b) {
+  return {V(a.v - b.v), dv_t<V>(a.d0 - b.d0), dv_t<V>(a.d1 - b.d1)};
+}
 template <class V> HMT_INLINE Dual<V> operator*(const Dual<V>& a, const Dual<V>& b) {
-  return {V(a.v * b.v), V(a.d0 * b.v + a.v * b.d0), V(a.d1 * b.v + a.v * b.d1)};
+  const auto av = dpart(a.v), bv = dpart(b.v);
+  return {V(a.v * b.v), dv_t<V>(a.d0 * bv + av * b.d0), dv_t<V>(a.d1 * bv + av * b.d1)};
 }
 template <class V> HMT_INLINE Dual<V> operator/(const Dual<V>& a, const Dual<V>& b) {
   const V inv = constant<V>(1.0) / b.v;
   const V q = a.v * inv;
-  return {q, V((a.d0 - q * b.d0) * inv), V((a.d1 - q * b.d1) * inv)};
+  const auto qv = dpart(q), iv = dpart(inv);
+  return {q, dv_t<V>((a.d0 - qv * b.d0) * iv), dv_t<V>((a.d1 - qv * b.d1) * iv)};
 }
 // Mixed with a non-dual scalar S (a parameter: double, Lanes or Jet).
 template <class V, class S, class = std::enable_if_t<!is_dual_v<S>>>
@@ -270,21 +294,29 @@ HMT_INLINE Dual<V> operator+(const S& s, const Dual<V>& a) { return {V(s + a.v),
 template <class V, class S, class = std::enable_if_t<!is_dual_v<S>>>
 HMT_INLINE Dual<V> operator-(const Dual<V>& a, const S& s) { return {V(a.v - s), a.d0, a.d1}; }
 template <class V, class S, class = std::enable_if_t<!is_dual_v<S>>>
-HMT_INLINE Dual<V> operator-(const S& s, const Dual<V>& a) { return {V(s - a.v), V(-a.d0), V(-a.d1)}; }
+HMT_INLINE Dual<V> operator-(const S& s, const Dual<V>& a) { return {V(s - a.v), dv_t<V>(-a.d0), dv_t<V>(-a.d1)}; }
 template <class V, class S, class = std::enable_if_t<!is_dual_v<S>>>
-HMT_INLINE Dual<V> operator*(const Dual<V>& a, const S& s) { return {V(a.v * s), V(a.d0 * s), V(a.d1 * s)}; }
+HMT_INLINE Dual<V> operator*(const Dual<V>& a, const S& s) {
+  const auto sv = dpart(s);
+  return {V(a.v * s), dv_t<V>(a.d0 * sv), dv_t<V>(a.d1 * sv)};
+}
 template <class V, class S, class = std::enable_if_t<!is_dual_v<S>>>
-HMT_INLINE Dual<V> operator*(const S& s, const Dual<V>& a) { return {V(s * a.v), V(s * a.d0), V(s * a.d1)}; }
+HMT_INLINE Dual<V> operator*(const S& s, const Dual<V>& a) {
+  const auto sv = dpart(s);
+  return {V(s * a.v), dv_t<V>(sv * a.d0), dv_t<V>(sv * a.d1)};
+}
 template <class V, class S, class = std::enable_if_t<!is_dual_v<S>>>
 HMT_INLINE Dual<V> operator/(const Dual<V>& a, const S& s) {
   const S inv = constant<S>(1.0) / s;  // one division, three products
-  return {V(a.v * inv), V(a.d0 * inv), V(a.d1 * inv)};
+  const auto iv = dpart(inv);
+  return {V(a.v * inv), dv_t<V>(a.d0 * iv), dv_t<V>(a.d1 * iv)};
 }
 template <class V, class S, class = std::enable_if_t<!is_dual_v<S>>>
 HMT_INLINE Dual<V> operator/(const S& s, const Dual<V>& a) {
   const V q = s / a.v;
   const V f = -q / a.v;
-  return {q, V(f * a.d0), V(f * a.d1)};
+  const auto fv = dpart(f);
+  return {q, dv_t<V>(fv * a.d0), dv_t<V>(fv * a.d1)};
 }
 
 }  // namespace num

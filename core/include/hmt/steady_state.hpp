@@ -141,12 +141,13 @@ NewtonResult<V> newton2(V x, V p, const V& x_scale, const V& x_step, const V& p_
   // Jets need no step after the values converge: a Newton step's derivative part is
   // −J⁻¹·∂r/∂θ at the point it starts from (whatever derivatives that point had), i.e. the
   // implicit function's derivative there, up to the tolerance-sized step and the residual left.
-  // So a Jet solve from the double solution (solve_inverse_from) costs one residual in Jets.
+  // So a Jet solve from the double solution (solve_inverse_from) costs one residual in Jets,
+  // with the Jacobian J in doubles (Dual<Jet>'s derivative parts are its value parts, num.hpp).
   for (int it = 1; it <= o.max_iterations; ++it) {
     const std::pair<D, D> r = residual(D::variable(x, 0), D::variable(p, 1));
     const D& r1 = r.first;
     const D& r2 = r.second;
-    const V det = r1.d0 * r2.d1 - r1.d1 * r2.d0;
+    const auto det = r1.d0 * r2.d1 - r1.d1 * r2.d0;  // V, or double for Jets
     const V dx = (r1.v * r2.d1 - r2.v * r1.d1) / det;
     const V dq = (r2.v * r1.d0 - r1.v * r2.d0) / det;
     // Damped step: at most x_step in x and half of |p| (plus ten p_scale) in p, so that
