@@ -1028,18 +1028,31 @@ RunResult optimise(const Evaluator& ev, const FreeVariables& space, const Solver
 
 ParetoFront pareto_front(const DesignProblem& p, const SolverSpec& spec, int points) {
   ParetoFront out;
-  // A point on the exact model: its smoothed optimum polished under the same cap.
+  // A point on the exact model: its smoothed optimum polished under the same cap, and the
+  // previous point's exact design polished there too (it meets the smaller cap, so the better
+  // of the two keeps the exact front monotone where a kink stops the first polish). The loss
+  // optimum at the end (no cap) is polished as `hmt optimise` polishes it, so the two agree.
+  std::vector<double> previous;
+  const auto feasible = [](const Evaluation& e) { return e.solved && e.max_violation() <= kFeasibilityTolerance; };
   const auto point = [&](const RunResult& r, std::optional<double> cap) {
     ParetoPoint q{r.eval.size_cm3, r.eval.loss_kW, r.x, r.status, r.eval.loss_kW};
     if (r.x.size() != std::size_t(p.space.n_free()) || !r.eval.solved) return q;
-    const ExactOptimum e = exact_optimum(p, r, spec, Objective::loss, cap);
-    if (!(e.eval.solved && e.eval.max_violation() <= kFeasibilityTolerance)) {
+    ExactOptimum e = exact_optimum(p, r, spec, Objective::loss, cap);
+    if (!previous.empty() && cap) {
+      RunResult from = r;
+      from.x = previous;
+      from.eval = DutyEvaluator(p, Objective::loss, cap).evaluate(previous.data(), false);
+      const ExactOptimum e2 = exact_optimum(p, from, spec, Objective::loss, cap);
+      if (feasible(e2.eval) && (!feasible(e.eval) || e2.eval.objective < e.eval.objective)) e = e2;
+    }
+    if (!feasible(e.eval)) {
       q.status = RunStatus::infeasible;
       return q;
     }
     q.size_cm3 = e.eval.size_cm3;
     q.loss_kW = e.eval.loss_kW;
     q.x = e.x;
+    previous = e.x;
     return q;
   };
   // An evaluation error or an interruption ends the sweep.
