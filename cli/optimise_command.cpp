@@ -253,7 +253,7 @@ int run_cycle_design(const OptimiseArgs& a, const io::DesignFile& file, const de
     std::cerr << "hmt optimise: " << e.what() << "\n";
     return kExitBadInput;
   }
-  const bool base_ok = base.solved && base.max_violation() <= design::kFeasibilityTolerance;
+  const bool base_ok = base.feasible();
   const std::vector<std::string> names = ev->figure_names();
   const auto figures = [&](const design::Evaluation& e) {
     nlohmann::json j = nlohmann::json::object();
@@ -563,7 +563,7 @@ int run_optimise(const OptimiseArgs& args) {
     r.x = exact_opt->x;
     r.eval = exact_opt->eval;
     r.constraints = design::constraint_report(exact_ev, r.eval);
-    if (!(r.eval.solved && r.eval.max_violation() <= design::kFeasibilityTolerance)) {
+    if (!(r.eval.feasible())) {
       r.status = design::RunStatus::infeasible;  // the smoothed optimum does not hold on the exact model
       r.diagnosis.push_back("the smoothed optimum violates the exact model's constraints, and the exact polish found no feasible design");
     }
@@ -578,7 +578,7 @@ int run_optimise(const OptimiseArgs& args) {
                 front, pngs, why);
   if (!why.empty() && !a.quiet) std::cerr << "hmt optimise: " << why << "\n";
 
-  const bool base_ok = base.solved && base.max_violation() <= design::kFeasibilityTolerance;
+  const bool base_ok = base.feasible();
   nlohmann::json j = optimum_json(a, p, r, spec);
   j["objective_kind"] = p.objective == design::Objective::loss ? "loss_kW" : p.objective == design::Objective::size ? "size_cm3" : "weighted";
   j["baseline_objective"] = base.solved ? nlohmann::json(base.objective) : nlohmann::json(nullptr);

@@ -201,7 +201,7 @@ TEST_CASE("The Pareto front of loss against size is monotone", "[design][pareto]
     CHECK(e.size_cm3 == q.size_cm3);
   }
   const RunResult best = optimise(DutyEvaluator(p, Objective::loss), p.space, spec);
-  CHECK(front.back().loss_kW == exact_optimum(p, best, spec, Objective::loss, std::nullopt).eval.objective);
+  CHECK(front.back().loss_kW == exact_optimum_from(p, best.x, spec, Objective::loss, std::nullopt).eval.objective);
 }
 
 TEST_CASE("A planetary by members and teeth makes k-ratios that satisfy Willis", "[design][planetary]") {

@@ -43,9 +43,6 @@ OperatingPoint<T> forward_one_kernel(const Transmission<T>& t, const T& w_e, con
       t.circuit);
 }
 
-double real_part(double x) { return x; }
-double real_part(const J& x) { return x.a; }
-
 // The inverse solve as the design layer differentiates it: in double, then, for Jets, one
 // Newton step in Jets from the double solution (solve_inverse_from_points).
 template <class T> std::array<T, 3> outputs(const std::array<T, kN>& x, bool oc, bool inverse) {
@@ -58,8 +55,8 @@ template <class T> std::array<T, 3> outputs(const std::array<T, kN>& x, bool oc,
   }
   const T w_o(oc ? 80.0 : 140.0), M_o(900.0);
   std::array<double, kN> xd;
-  for (int k = 0; k < kN; ++k) xd[k] = real_part(x[k]);
-  const OperatingPoint<double> p0 = solve_inverse(make(xd, oc, fluid), real_part(w_e), real_part(w_o), Load::output_torque, real_part(M_o));
+  for (int k = 0; k < kN; ++k) xd[k] = num::to_double(x[k]);
+  const OperatingPoint<double> p0 = solve_inverse(make(xd, oc, fluid), num::to_double(w_e), num::to_double(w_o), Load::output_torque, num::to_double(M_o));
   OperatingPoint<T> p;
   if constexpr (std::is_same_v<T, double>) {
     p = p0;

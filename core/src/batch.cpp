@@ -23,34 +23,30 @@ inline Lanes load_lanes(const double* a, Index i, Index m) {
 }
 inline Lanes load_lanes(const Eigen::ArrayXd& a, Index i, Index m) { return load_lanes(a.data(), i, m); }
 
-// A lane packet written past the caches (non-temporal): a table larger than the caches is
-// otherwise read from memory before it is written (read for ownership), doubling the traffic
-// of a batch whose ~20 output columns outweigh its inputs. Unaligned columns store normally.
-HMT_INLINE void stream(double* p, const Lanes& v) {
-  const auto at = reinterpret_cast<std::uintptr_t>(p);
+// A lane packet written past the caches (one non-temporal store of the lanes' width). A table
+// larger than the caches is otherwise read from memory before it is written (read for
+// ownership), doubling the traffic of a batch whose 32 output columns outweigh its inputs.
+// Columns not aligned to the width store normally.
 #if defined(__AVX512F__)
-  if constexpr (kLanes == 8)
-    if (at % 64 == 0) {
-      _mm512_stream_pd(p, reinterpret_cast<const __m512d&>(v.v));
-      return;
-    }
+using Wide = __m512d;
+HMT_INLINE void stream_wide(double* p, Wide x) { _mm512_stream_pd(p, x); }
+#elif defined(__AVX__)
+using Wide = __m256d;
+HMT_INLINE void stream_wide(double* p, Wide x) { _mm256_stream_pd(p, x); }
+#else
+using Wide = __m128d;
+HMT_INLINE void stream_wide(double* p, Wide x) { _mm_stream_pd(p, x); }
 #endif
-#if defined(__AVX__)
-  if constexpr (kLanes == 4)
-    if (at % 32 == 0) {
-      _mm256_stream_pd(p, reinterpret_cast<const __m256d&>(v.v));
-      return;
-    }
-#endif
-  if (at % 16 != 0) {
+static_assert(sizeof(Wide) == sizeof(Lanes::raw), "one store per packet: the lanes are the widest vector (num.hpp)");
+
+HMT_INLINE void stream(double* p, const Lanes& v) {
+  if (reinterpret_cast<std::uintptr_t>(p) % sizeof(Wide) != 0) {
     v.store(p);
     return;
   }
-  for (int j = 0; j < kLanes; j += 2) {
-    __m128d x;
-    __builtin_memcpy(&x, reinterpret_cast<const char*>(&v.v) + 8 * j, 16);
-    _mm_stream_pd(p + j, x);
-  }
+  Wide x;
+  __builtin_memcpy(&x, &v.v, sizeof x);
+  stream_wide(p, x);
 }
 
 // Tables beyond this size are streamed [bytes].
@@ -68,7 +64,6 @@ template <bool Stream> inline void store_lanes(PointTable& out, const OperatingP
       },
       out, op);
 }
-inline void store_lanes(PointTable& out, const OperatingPoint<Lanes>& op, Index i, Index m) { store_lanes<false>(out, op, i, m); }
 
 // Bytes of a table of n points.
 double table_bytes(Index n) {
@@ -211,7 +206,7 @@ bool evaluate_designs(const Transmission<double>& base, const DesignBatch& desig
           const Index m = std::min<Index>(kLanes, Index(e) - i);
           const Transmission<Lanes> t = design_lanes(base, designs, i, m);
           with_kernel(t, o.solver, [&](const auto& k) {
-            store_lanes(out, solve_lanes(k, pts, i, m), i, m);
+            store_lanes<false>(out, solve_lanes(k, pts, i, m), i, m);
             return 0;
           });
         }

@@ -123,11 +123,8 @@ template <class T> void DutyEvaluator::run(const T* x, Evaluation* out, int m) c
     for (int k = 0; k < m; ++k) unsolved[k] = unsolved[k] || (int(num::to_double(op.status, k)) & status::unsolved);
   // Constraint values and bounds are reported, not differentiated: in Jets only their value
   // parts are computed (R = double), the constraints g themselves carry the derivatives.
-  using R = std::conditional_t<std::is_same_v<T, Jet>, double, T>;
-  const auto val = [](const T& y) -> R {
-    if constexpr (std::is_same_v<T, Jet>) return y.a;
-    else return y;
-  };
+  using R = decltype(num::dpart(std::declval<T>()));
+  const auto val = [](const T& y) { return num::dpart(y); };
   std::vector<T> g;
   std::vector<R> value, bound;
   T loss(0.0);

@@ -420,7 +420,7 @@ LayoutSearchResult layout_search(const LayoutDesignProblem& p, const SolverSpec&
           const LayoutEvaluator ev(p, x);
           if (ev.n() == 0) {
             const Evaluation ee = ev.evaluate(nullptr, false);
-            o.c = {x, ee.solved ? ee.objective : kNaN, ee.solved && ee.max_violation() <= kFeasibilityTolerance ? RunStatus::success : RunStatus::infeasible};
+            o.c = {x, ee.solved ? ee.objective : kNaN, ee.feasible() ? RunStatus::success : RunStatus::infeasible};
             o.evaluations = 1;
           } else {
             SolverSpec s = inner;

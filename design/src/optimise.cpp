@@ -65,7 +65,7 @@ class Scaled {
       for (int j = 0; j < m(); ++j)
         for (int i = 0; i < n(); ++i) e.d_g[std::size_t(j) * n() + i] *= range(i);
     }
-    if (e.solved && e.max_violation() <= kFeasibilityTolerance && e.objective < best_f) {
+    if (e.feasible() && e.objective < best_f) {
       best_f = e.objective;
       best_z.assign(z, z + n());
     }
@@ -312,7 +312,7 @@ std::string ipopt_status_name(Ipopt::ApplicationReturnStatus st) {
 // Ipopt with second derivatives by differences where the evaluator says gradients are cheap
 // (Newton steps: a fraction of L-BFGS's iterations, and Ipopt's own work per iteration — MUMPS,
 // its timers — outweighs a steady evaluation's microseconds); else its L-BFGS approximation.
-// second_order = false: L-BFGS whatever the evaluator.
+// second_order = false: L-BFGS whatever the evaluator (named "ipopt:limited-memory").
 Attempt run_ipopt(Scaled& f, const std::vector<double>& z0, const SolverSpec& spec, bool second_order = true) {
   const bool hessian = second_order && f.cheap() && f.n() <= kMaxFree;
   Ipopt::SmartPtr<DesignNlp> nlp = new DesignNlp(f, z0, hessian);
@@ -342,7 +342,7 @@ Attempt run_ipopt(Scaled& f, const std::vector<double>& z0, const SolverSpec& sp
   a.converged = !f.stopped() && (st == Ipopt::Solve_Succeeded || st == Ipopt::Solved_To_Acceptable_Level);
   a.max_evaluations = st == Ipopt::Maximum_Iterations_Exceeded;
   a.message = ipopt_status_name(st);
-  a.backend.push_back({"ipopt", int(st), a.message});
+  a.backend.push_back({second_order ? "ipopt" : "ipopt:limited-memory", int(st), a.message});
   a.second_order = hessian;
   return a;
 }
@@ -510,7 +510,7 @@ Attempt polish(Scaled& f, const std::vector<double>& z, const SolverSpec& spec_i
     Attempt b = run_nlopt_one(f, "LN_COBYLA", a.z, spec, f_scale, 4000);
     a.backend.insert(a.backend.end(), b.backend.begin(), b.backend.end());
     const Evaluation after = f.eval(b.z.data(), false);
-    const bool improved = after.solved && after.max_violation() <= kFeasibilityTolerance &&
+    const bool improved = after.feasible() &&
                           (!before.solved || after.objective < before.objective - 1e-9 * std::max(1.0, std::abs(before.objective)));
     if (!improved) break;
     b.backend = a.backend;
@@ -522,15 +522,17 @@ Attempt polish(Scaled& f, const std::vector<double>& z, const SolverSpec& spec_i
 }  // namespace
 
 ExactOptimum exact_optimum(const DesignProblem& p, const RunResult& smoothed, const SolverSpec& spec) {
-  return exact_optimum(p, smoothed, spec, p.objective, std::nullopt);
+  ExactOptimum out = exact_optimum_from(p, smoothed.x, spec, p.objective, std::nullopt);
+  out.smoothed_objective = smoothed.eval.objective;
+  return out;
 }
 
-ExactOptimum exact_optimum(const DesignProblem& p, const RunResult& smoothed, const SolverSpec& spec, Objective objective,
-                           std::optional<double> max_size_cm3) {
+ExactOptimum exact_optimum_from(const DesignProblem& p, const std::vector<double>& start, const SolverSpec& spec,
+                                Objective objective, std::optional<double> max_size_cm3) {
   const DutyEvaluator exact(p, objective, max_size_cm3, false);
   ExactOptimum out;
-  out.x = smoothed.x;
-  out.smoothed_objective = smoothed.eval.objective;
+  out.x = start;
+  out.smoothed_objective = std::numeric_limits<double>::quiet_NaN();
   out.eval = exact.evaluate(out.x.data(), false);
   out.start_exact_objective = out.eval.solved ? out.eval.objective : std::numeric_limits<double>::quiet_NaN();
   if (out.x.size() != std::size_t(p.space.n_free()) || !out.eval.solved) return out;
@@ -545,8 +547,8 @@ ExactOptimum exact_optimum(const DesignProblem& p, const RunResult& smoothed, co
     s.start = out.x;
     const RunResult r = optimise(exact, p.space, s);
     if (out.polish_status != RunStatus::success) out.polish_status = r.status;
-    const bool feasible = r.eval.solved && r.eval.max_violation() <= kFeasibilityTolerance;
-    const bool now_feasible = out.eval.max_violation() <= kFeasibilityTolerance;
+    const bool feasible = r.eval.feasible();
+    const bool now_feasible = out.eval.feasible();
     if (feasible && (!now_feasible || r.eval.objective < out.eval.objective)) {
       out.x = r.x;
       out.eval = r.eval;
@@ -584,7 +586,7 @@ constexpr EnumNames<RunStatus> kRunStatusNames[] = {
 
 // The status of one attempt at its end point.
 RunStatus status_of(const Attempt& a, const Evaluation& e) {
-  if (!e.solved || e.max_violation() > kFeasibilityTolerance) return RunStatus::infeasible;
+  if (!e.feasible()) return RunStatus::infeasible;
   if (a.converged) return RunStatus::success;
   return a.max_evaluations ? RunStatus::max_evaluations : RunStatus::solver_failure;
 }
@@ -844,7 +846,6 @@ RunResult optimise(const Evaluator& ev, const FreeVariables& space, const Solver
           // astray (into restoration, or round the iteration limit) where its L-BFGS
           // approximation does not: L-BFGS from the same start before anything slower.
           Attempt b = run_ipopt(f, z0, spec, false);
-          b.backend.back().solver = "ipopt:limited-memory";
           b.backend.insert(b.backend.begin(), a.backend.begin(), a.backend.end());
           b.message = a.message + "; limited-memory: " + b.message;
           a = std::move(b);
@@ -857,7 +858,7 @@ RunResult optimise(const Evaluator& ev, const FreeVariables& space, const Solver
             const Attempt p = polish(f, a.z, spec, f_scale);
             a.backend.insert(a.backend.end(), p.backend.begin(), p.backend.end());
             const Evaluation ep = f.eval(p.z.data(), false);
-            if (ep.solved && ep.max_violation() <= kFeasibilityTolerance && p.converged) {
+            if (ep.feasible() && p.converged) {
               a.z = p.z;
               a.converged = true;
               a.message += "; polished by " + p.message;
@@ -881,7 +882,7 @@ RunResult optimise(const Evaluator& ev, const FreeVariables& space, const Solver
         if (!f.stopped()) {
           a = run_nlopt_one(f, "LD_SLSQP", from, spec, f_scale, 2000);
           const Evaluation es = f.eval(a.z.data(), false);
-          if (!a.converged || !es.solved || es.max_violation() > kFeasibilityTolerance) {
+          if (!a.converged || !es.feasible()) {
             const Attempt c = polish(f, es.solved ? a.z : from, spec, f_scale);
             a.message += "; " + c.message;
             a.z = c.z;
@@ -1010,7 +1011,7 @@ RunResult optimise(const Evaluator& ev, const FreeVariables& space, const Solver
   res.x = space.from_unit(z);
   res.eval = ev.evaluate(res.x.data(), false);
   res.constraints = constraint_report(ev, res.eval);
-  const bool feasible = res.eval.solved && res.eval.max_violation() <= kFeasibilityTolerance;
+  const bool feasible = res.eval.feasible();
   if (!feasible) {
     if (!res.eval.solved) res.diagnosis.push_back("a duty or requirement point has no solution at the best design found");
     for (const auto& c : res.constraints)
@@ -1033,19 +1034,15 @@ ParetoFront pareto_front(const DesignProblem& p, const SolverSpec& spec, int poi
   // of the two keeps the exact front monotone where a kink stops the first polish). The loss
   // optimum at the end (no cap) is polished as `hmt optimise` polishes it, so the two agree.
   std::vector<double> previous;
-  const auto feasible = [](const Evaluation& e) { return e.solved && e.max_violation() <= kFeasibilityTolerance; };
   const auto point = [&](const RunResult& r, std::optional<double> cap) {
     ParetoPoint q{r.eval.size_cm3, r.eval.loss_kW, r.x, r.status, r.eval.loss_kW};
     if (r.x.size() != std::size_t(p.space.n_free()) || !r.eval.solved) return q;
-    ExactOptimum e = exact_optimum(p, r, spec, Objective::loss, cap);
+    ExactOptimum e = exact_optimum_from(p, r.x, spec, Objective::loss, cap);
     if (!previous.empty() && cap) {
-      RunResult from = r;
-      from.x = previous;
-      from.eval = DutyEvaluator(p, Objective::loss, cap).evaluate(previous.data(), false);
-      const ExactOptimum e2 = exact_optimum(p, from, spec, Objective::loss, cap);
-      if (feasible(e2.eval) && (!feasible(e.eval) || e2.eval.objective < e.eval.objective)) e = e2;
+      const ExactOptimum e2 = exact_optimum_from(p, previous, spec, Objective::loss, cap);
+      if (e2.eval.feasible() && (!e.eval.feasible() || e2.eval.objective < e.eval.objective)) e = e2;
     }
-    if (!feasible(e.eval)) {
+    if (!e.eval.feasible()) {
       q.status = RunStatus::infeasible;
       return q;
     }
@@ -1078,8 +1075,8 @@ ParetoFront pareto_front(const DesignProblem& p, const SolverSpec& spec, int poi
   const double s0 = small.eval.size_cm3, s1 = best.eval.size_cm3;
   // The exact model's smallest feasible size may lie a little above the smoothed one's: its
   // points are polished under caps no smaller.
-  const ExactOptimum smallest = exact_optimum(p, small, spec, Objective::size, std::nullopt);
-  const double s0_exact = smallest.eval.solved && smallest.eval.max_violation() <= kFeasibilityTolerance
+  const ExactOptimum smallest = exact_optimum_from(p, small.x, spec, Objective::size, std::nullopt);
+  const double s0_exact = smallest.eval.feasible()
                               ? std::max(s0, smallest.eval.size_cm3)
                               : s0;
   for (int k = 0; k < points - 1; ++k) {
@@ -1146,7 +1143,7 @@ ToothResult optimise_teeth(const DesignProblem& p, const SolverSpec& spec, int c
     if (q.space.n_free() == 0) {
       r.eval = ev.evaluate(nullptr, false);
       r.constraints = constraint_report(ev, r.eval);
-      r.status = r.eval.solved && r.eval.max_violation() <= kFeasibilityTolerance ? RunStatus::success : RunStatus::infeasible;
+      r.status = r.eval.feasible() ? RunStatus::success : RunStatus::infeasible;
       r.solver = spec.solver.name();
     } else {
       SolverSpec s2 = spec;

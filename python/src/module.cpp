@@ -248,7 +248,7 @@ py::dict evaluation_dict(const design::Evaluator& ev, const design::Evaluation& 
   d["solved"] = e.solved;
   d["objective"] = e.solved ? e.objective : std::nan("");
   d["max_violation"] = e.solved ? e.max_violation() : std::nan("");
-  d["feasible"] = e.solved && e.max_violation() <= design::kFeasibilityTolerance;
+  d["feasible"] = e.feasible();
   const auto& info = ev.constraints();
   for (std::size_t j = 0; j < info.size(); ++j) c[py::str(info[j].name)] = e.solved && j < e.value.size() ? e.value[j] : std::nan("");
   d["constraints"] = c;
@@ -346,7 +346,7 @@ py::dict optimise_design(const PyDesign& d, const std::string& solver, int start
   for (std::size_t k = 0; k < r.x.size() && k < v.vars.size(); ++k) named[py::str(v.vars[k].name)] = r.x[k];
   out["design"] = named;
   out["objective"] = exact.solved ? exact.objective : std::nan("");
-  out["feasible"] = exact.solved && exact.max_violation() <= design::kFeasibilityTolerance;
+  out["feasible"] = exact.feasible();
   if (!p.cycle) out["objective_smoothed"] = smoothed;
   if (polish) {
     out["kinks"] = polish->kinks;

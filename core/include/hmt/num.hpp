@@ -102,8 +102,8 @@ template <class V> struct deriv_of<V, std::void_t<decltype(std::declval<const V&
 template <class V> using deriv_t = typename deriv_of<V>::type;
 // The value part of x as a derivative coefficient (a Jet's .a; anything else itself).
 template <class S> HMT_INLINE auto dpart(const S& x) {
-  if constexpr (std::is_same_v<typename deriv_of<S>::type, double> && !std::is_floating_point_v<S>) return double(x.a);
-  else return x;
+  if constexpr (std::is_floating_point_v<S> || !std::is_same_v<deriv_t<S>, double>) return x;
+  else return double(x.a);
 }
 
 // Underlying "value" type: Dual<V> -> V, everything else itself.

@@ -65,6 +65,8 @@ struct ConstraintInfo {
   bool upper;        // value ≤ bound (else ≥)
 };
 
+inline constexpr double kFeasibilityTolerance = 1e-6;  // on normalised g
+
 struct Evaluation {
   bool solved = false;      // every point has a solution (else objective and g are not numbers)
   double objective = 0;     // [kW] (loss), [cm³/rev] (size)
@@ -76,6 +78,8 @@ struct Evaluation {
   std::vector<double> d_objective;  // ∂/∂x (x in problem units), when asked
   std::vector<double> d_g;          // ∂g_j/∂x_i at [j·n + i], when asked
   double max_violation() const;
+  // Solved and every constraint met to kFeasibilityTolerance.
+  bool feasible() const { return solved && max_violation() <= kFeasibilityTolerance; }
 };
 
 // d_objective and d_g of e from the Jets of the objective f and the constraints g (n free variables).

@@ -76,7 +76,6 @@ struct SolverSpec {
   void validate() const;
 };
 
-inline constexpr double kFeasibilityTolerance = 1e-6;  // on normalised g
 inline constexpr double kActiveTolerance = 1e-4;       // |g| below this: the constraint is active
 
 // The outcome of a run (its JSON strings are those of to_string):
@@ -158,10 +157,11 @@ struct ExactOptimum {
   std::vector<std::string> kinks;
 };
 ExactOptimum exact_optimum(const DesignProblem& p, const RunResult& smoothed, const SolverSpec& spec);
-// The same for another objective than the problem's, under an extra size cap V_1 + V_2 ≤
-// max_size_cm3 (a Pareto point: the loss at a size).
-ExactOptimum exact_optimum(const DesignProblem& p, const RunResult& smoothed, const SolverSpec& spec, Objective objective,
-                           std::optional<double> max_size_cm3);
+// The same polish from any design `start` (smoothed_objective is then NaN), for another
+// objective than the problem's, under an extra size cap V_1 + V_2 ≤ max_size_cm3 (a Pareto
+// point: the loss at a size).
+ExactOptimum exact_optimum_from(const DesignProblem& p, const std::vector<double>& start, const SolverSpec& spec,
+                                Objective objective, std::optional<double> max_size_cm3);
 
 // Pareto front of duty loss against installed size V_1 + V_2 by the ε-constraint
 // method: the smallest feasible size, the loss optimum, and points − 2 sizes evenly
