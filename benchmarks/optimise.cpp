@@ -2,10 +2,16 @@
 // solver — objective, status, evaluations and wall time — and the rate of whole-duty
 // objective evaluations (double, and with Jet gradients).
 //
-//   optimise [--problems DIR] [--check]     --check: one problem, two solvers; non-zero exit on failure
+//   optimise [--problems DIR] [--check] [--solver NAME] [--rates]
+//     --check: one problem, two solvers; non-zero exit on failure
+//     --solver: that solver only (e.g. ipopt)
+//     --rates: the evaluation rates only (no solver runs)
+// The rates are the best of five alternating windows of value and gradient evaluations, so
+// that a slow phase of a shared machine does not fall on one of the two only.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <string>
@@ -19,12 +25,15 @@ using Clock = std::chrono::steady_clock;
 
 int main(int argc, char** argv) {
   std::string dir = HMT_PROBLEMS_DIR;
-  bool check = false;
+  bool check = false, rates_only = false;
+  std::string only;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--problems") && i + 1 < argc) dir = argv[++i];
     else if (!std::strcmp(argv[i], "--check")) check = true;
+    else if (!std::strcmp(argv[i], "--rates")) rates_only = true;
+    else if (!std::strcmp(argv[i], "--solver") && i + 1 < argc) only = argv[++i];
     else {
-      std::fprintf(stderr, "usage: optimise [--problems DIR] [--check]\n");
+      std::fprintf(stderr, "usage: optimise [--problems DIR] [--check] [--solver NAME] [--rates]\n");
       return 2;
     }
   }
@@ -36,7 +45,9 @@ int main(int argc, char** argv) {
   std::sort(files.begin(), files.end());
   if (check) files.resize(std::min<std::size_t>(files.size(), 1));
   const std::vector<std::string> solvers =
-      check ? std::vector<std::string>{"ipopt", "nlopt"}
+      rates_only      ? std::vector<std::string>{}
+      : !only.empty() ? std::vector<std::string>{only}
+      : check         ? std::vector<std::string>{"ipopt", "nlopt"}
             : std::vector<std::string>{"ipopt", "nlopt", "nlopt:LD_SLSQP", "nlopt:LD_MMA", "nlopt:LN_COBYLA", "nlopt:LN_BOBYQA", "nlopt:GN_ISRES"};
   std::printf("hmtkit optimise benchmark: each problem with its own starts and seed; wall time of the whole run\n");
   std::printf("(tooth-count problems: relaxation plus six tooth pairs; evaluations are those of the winning pair's run)\n\n");
@@ -71,22 +82,25 @@ int main(int argc, char** argv) {
                   r.eval.objective, r.evaluations, r.gradient_evaluations, r.wall_s);
       if ((s == "ipopt" || s == "nlopt") && !r.is_success()) ok = false;
     }
-    // Evaluation rate at the start design.
+    // Evaluation rates at the start design: the best of alternating windows.
     const std::vector<double> x = p.space.start();
-    int n = 0, ng = 0;
-    auto t0 = Clock::now();
-    while (std::chrono::duration<double>(Clock::now() - t0).count() < (check ? 0.05 : 0.3)) {
-      ev.evaluate(x.data(), false);
-      ++n;
+    const double window = check ? 0.02 : (std::getenv("W") ? std::atof(std::getenv("W")) : 0.08);
+    const auto rate = [&](bool derivatives) {
+      int k = 0;
+      const auto t0 = Clock::now();
+      double dt = 0;
+      do {
+        ev.evaluate(x.data(), derivatives);
+        ++k;
+      } while ((dt = std::chrono::duration<double>(Clock::now() - t0).count()) < window);
+      return k / dt;
+    };
+    double per_s = 0, per_s_grad = 0;
+    for (int rep = 0; rep < 5; ++rep) {
+      per_s = std::max(per_s, rate(false));
+      per_s_grad = std::max(per_s_grad, rate(true));
     }
-    const double dt = std::chrono::duration<double>(Clock::now() - t0).count();
-    t0 = Clock::now();
-    while (std::chrono::duration<double>(Clock::now() - t0).count() < (check ? 0.05 : 0.3)) {
-      ev.evaluate(x.data(), true);
-      ++ng;
-    }
-    const double dtg = std::chrono::duration<double>(Clock::now() - t0).count();
-    rates.push_back({f.stem().string(), int(p.duty.size() + p.req.points.size()), n / dt, ng / dtg});
+    rates.push_back({f.stem().string(), int(p.duty.size() + p.req.points.size()), per_s, per_s_grad});
   }
   std::printf("\n%-36s %7s %16s %22s %16s\n", "whole-duty evaluations", "points", "objective /s", "with gradients /s",
               "gradient cost");

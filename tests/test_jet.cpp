@@ -92,3 +92,55 @@ TEST_CASE("Jet evaluation: same values, derivatives agree with finite difference
     }
   }
 }
+
+// The design layer's Jet step (the kernel's inverse_linearised: one circuit state in Jets,
+// the state followed to first order along the Newton step) against Newton iterated in Jets
+// from the same guess (inverse_from): the same values and derivatives, every field; and from
+// a guess that has not converged, inverse_from itself.
+TEST_CASE("Linearised Jet step equals Newton in Jets from the double solution", "[jet]") {
+  const bool oc = GENERATE(true, false);
+  const std::array<double, kN> x0 = oc ? std::array<double, kN>{1.1, 0.9, 1.2, 110, 180, 4.3}
+                                       : std::array<double, kN>{1.0, 0.55, 0.6, 90, 160, 4.3};
+  const Fluid<double> fluid{0.028, 870, 1.6e9};
+  std::array<J, kN> xj;
+  for (int k = 0; k < kN; ++k) xj[k] = J(x0[k], k);
+  const Transmission<J> t = make(xj, oc, fluid);
+  SolverOptions o;  // as design evaluations smooth (design_solver_options)
+  o.schedule_rounding = 0.02;
+  o.sign_smoothing = {2.0, 1e5};
+  const double w_e = 2000 * units::rpm, M_o = 900.0;
+  for (const double w_o : {oc ? 80.0 : 140.0, oc ? 30.0 : 60.0}) {
+    const OperatingPoint<double> p0 = solve_inverse(make(x0, oc, fluid), w_e, w_o, Load::output_torque, M_o, o);
+    REQUIRE((int(p0.status) & status::unsolved) == 0);
+    const auto b1 = bind(std::get<Pourmovahed<J>>(t.unit_1.loss_model), t.unit_1.displacement, t.fluid);
+    const auto b2 = bind(std::get<Pourmovahed<J>>(t.unit_2.loss_model), t.unit_2.displacement, t.fluid);
+    const auto both = [&](double s_guess, double p_guess) {
+      return std::visit(
+          [&](const auto& c) {
+            using K = SteadyStateKernel<std::decay_t<decltype(c)>, std::decay_t<decltype(b1)>, std::decay_t<decltype(b2)>, J>;
+            const K k{c, b1, b2, t.unit_1.displacement, t.unit_2.displacement, t.unit_1.max_speed, t.unit_2.max_speed, t.limits, o};
+            return std::pair(k.inverse_linearised(J(w_e), J(w_o), Load::output_torque, J(M_o), J(s_guess), J(p_guess)),
+                             k.inverse_from(J(w_e), J(w_o), Load::output_torque, J(M_o), J(s_guess), J(p_guess)));
+          },
+          t.circuit);
+    };
+    const auto [lin, newton] = both(p0.s, p0.dp);
+    for_each_field(
+        [&](const char* name, const J& a, const J& b) {
+          if (std::string(name) == "iterations") return;
+          INFO(name << " at w_o = " << w_o << ": " << a.a << " vs " << b.a);
+          CHECK(std::abs(a.a - b.a) <= 1e-9 * std::max(1.0, std::abs(b.a)));
+          for (int k = 0; k < kN; ++k) {
+            INFO("derivative " << k << ": " << a.v[k] << " vs " << b.v[k]);
+            CHECK(std::abs(a.v[k] - b.v[k]) <= 1e-7 * std::max(1.0, std::abs(b.v[k])));
+          }
+        },
+        lin, newton);
+    // Not converged: the step is not small, and Newton iterates (the same as inverse_from).
+    const auto [lin2, newton2] = both(p0.s + 0.05, 0.9 * p0.dp);
+    CHECK(lin2.dp.a == newton2.dp.a);
+    CHECK(lin2.iterations.a == newton2.iterations.a);
+    CHECK(newton2.iterations.a > 1);
+    for (int k = 0; k < kN; ++k) CHECK(lin2.dp.v[k] == newton2.dp.v[k]);
+  }
+}

@@ -69,30 +69,45 @@ DutyEvaluator::DutyEvaluator(const DesignProblem& p, Objective objective, std::o
 }
 
 template <class T>
-std::vector<OperatingPoint<T>> DutyEvaluator::solve(const std::array<T, kParameters>& v, const OperatingPoint<double>* from) const {
-  const Transmission<T> t = make_transmission<T>(p_.space, p_.base, v);
-  const T i_fr = v[5], radius(p_.wheel_radius);
-  const std::size_t np = all_.size();
-  std::vector<T> w_e(np), w_o(np), M_o(np);
+void DutyEvaluator::solve(const Transmission<T>& t, const T& i_fr, const OperatingPoint<double>* from, std::size_t b,
+                          std::size_t e, OperatingPoint<T>* out) const {
+  const T radius(p_.wheel_radius);
+  const std::size_t np = e - b;
+  std::array<T, chunk<T>> w_e, w_o, M_o;
   for (std::size_t j = 0; j < np; ++j) {
-    w_e[j] = T(all_[j].omega_e);
-    w_o[j] = T(all_[j].v) * i_fr / radius;
-    M_o[j] = T(all_[j].F) * radius / i_fr;
+    const DutyPoint& d = all_[b + j];
+    w_e[j] = T(d.omega_e);
+    w_o[j] = T(d.v) * i_fr / radius;
+    M_o[j] = T(d.F) * radius / i_fr;
   }
-  std::vector<OperatingPoint<T>> ops(np);
   if constexpr (std::is_same_v<T, Jet>) {
-    std::vector<T> s0(np), p0(np);
+    std::array<T, chunk<T>> s0, p0;
     for (std::size_t j = 0; j < np; ++j) {
-      s0[j] = T(from[j].s);
-      p0[j] = T(from[j].dp);
+      s0[j] = T(from[b + j].s);
+      p0[j] = T(from[b + j].dp);
     }
-    solve_inverse_from_points<T>(t, np, w_e.data(), w_o.data(), Load::output_torque, M_o.data(), s0.data(), p0.data(),
-                                 ops.data(), options_);
+    solve_inverse_from_points<T>(t, np, w_e.data(), w_o.data(), Load::output_torque, M_o.data(), s0.data(), p0.data(), out,
+                                 options_);
   } else {
-    solve_inverse_points<T>(t, np, w_e.data(), w_o.data(), Load::output_torque, M_o.data(), ops.data(), options_);
+    solve_inverse_points<T>(t, np, w_e.data(), w_o.data(), Load::output_torque, M_o.data(), out, options_);
   }
+}
+
+template <class T>
+std::vector<OperatingPoint<T>> DutyEvaluator::solve_all(const std::array<T, kParameters>& v,
+                                                        const OperatingPoint<double>* from) const {
+  const Transmission<T> t = make_transmission<T>(p_.space, p_.base, v);
+  std::vector<OperatingPoint<T>> ops(all_.size());
+  for (std::size_t b = 0; b < ops.size(); b += chunk<T>) solve<T>(t, v[5], from, b, std::min(ops.size(), b + chunk<T>), ops.data() + b);
   return ops;
 }
+
+namespace {
+// What the objective and the constraints take of a solved point.
+template <class T> struct PointFigures {
+  T P_loss, dp, omega_1, omega_2, s, P_in, status;
+};
+}  // namespace
 
 template <class T> void DutyEvaluator::run(const T* x, Evaluation* out, int m) const {
   const DesignSpace& s = p_.space;
@@ -100,26 +115,39 @@ template <class T> void DutyEvaluator::run(const T* x, Evaluation* out, int m) c
   const std::array<T, kParameters> v = s.values(x);
   const T i_fr = v[5], radius(p_.wheel_radius);
   const T size = v[3] + v[4];
-  std::vector<OperatingPoint<T>> ops;
-  if constexpr (std::is_same_v<T, Jet>) {
-    // Each point solved in double first, then Newton in Jets from that solution (one step:
-    // the derivatives of the implicit solution at a fraction of the cost).
-    std::array<double, kParameters> vd{};
-    for (int k = 0; k < kParameters; ++k) vd[k] = v[k].a;
-    const std::vector<OperatingPoint<double>> od = solve<double>(vd, nullptr);
-    for (const OperatingPoint<double>& o : od)
-      if (int(o.status) & status::unsolved) {
-        out[0] = Evaluation{};
-        return;
-      }
-    ops = solve<T>(v, od.data());
-  } else {
-    ops = solve<T>(v, nullptr);
-  }
   const std::size_t np = all_.size();
+  // The points chunk by chunk, keeping what the figures take: an evaluation's memory stays
+  // small (in Jets a whole OperatingPoint per point is 1.8 kB; past malloc's trim threshold,
+  // freeing it returns pages the next evaluation faults in again).
+  std::vector<PointFigures<T>> ops(np);
+  {
+    std::vector<OperatingPoint<double>> od;
+    if constexpr (std::is_same_v<T, Jet>) {
+      // Each point solved in double first, then Newton in Jets from that solution (one step:
+      // the derivatives of the implicit solution at a fraction of the cost).
+      std::array<double, kParameters> vd{};
+      for (int k = 0; k < kParameters; ++k) vd[k] = v[k].a;
+      od = solve_all<double>(vd, nullptr);
+      for (const OperatingPoint<double>& o : od)
+        if (int(o.status) & status::unsolved) {
+          out[0] = Evaluation{};
+          return;
+        }
+    }
+    const Transmission<T> t = make_transmission<T>(s, p_.base, v);
+    std::array<OperatingPoint<T>, chunk<T>> part;
+    for (std::size_t b = 0; b < np; b += chunk<T>) {
+      const std::size_t e = std::min(np, b + chunk<T>);
+      solve<T>(t, i_fr, od.data(), b, e, part.data());
+      for (std::size_t j = b; j < e; ++j) {
+        const OperatingPoint<T>& o = part[j - b];
+        ops[j] = {o.P_loss, o.dp, o.omega_1, o.omega_2, o.s, o.P_in, o.status};
+      }
+    }
+  }
   // A design with a point not solved has no numbers (lane by lane).
   std::array<bool, kLanes> unsolved{};
-  for (const OperatingPoint<T>& op : ops)
+  for (const PointFigures<T>& op : ops)
     for (int k = 0; k < m; ++k) unsolved[k] = unsolved[k] || (int(num::to_double(op.status, k)) & status::unsolved);
   // Constraint values and bounds are reported, not differentiated: in Jets only their value
   // parts are computed (R = double), the constraints g themselves carry the derivatives.
@@ -127,12 +155,15 @@ template <class T> void DutyEvaluator::run(const T* x, Evaluation* out, int m) c
   const auto val = [](const T& y) { return num::dpart(y); };
   std::vector<T> g;
   std::vector<R> value, bound;
+  g.reserve(info_.size());
+  value.reserve(info_.size());
+  bound.reserve(info_.size());
   T loss(0.0);
   double weight = 0;
   const T n1 = rated_speed<T>(r, true, v[3]), n2 = rated_speed<T>(r, false, v[4]);
   for (std::size_t j = 0; j < np; ++j) {
     const DutyPoint& d = all_[j];
-    const OperatingPoint<T>& op = ops[j];
+    const PointFigures<T>& op = ops[j];
     loss = loss + d.weight * op.P_loss;
     weight += d.weight;
     if (std::isfinite(r.dp_max)) {
@@ -222,7 +253,7 @@ std::vector<Evaluation> DutyEvaluator::evaluate_batch(const double* x, int count
 }
 
 std::vector<OperatingPoint<double>> DutyEvaluator::points(const double* x) const {
-  return solve<double>(p_.space.values(x), nullptr);
+  return solve_all<double>(p_.space.values(x), nullptr);
 }
 
 }  // namespace hmt::design

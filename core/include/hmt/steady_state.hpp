@@ -236,6 +236,40 @@ template <class Circuit, class B1, class B2, class P> struct SteadyStateKernel {
     return finish_inverse(w_e, w_o, newton_inverse(inverse_residual(w_e, w_o, load, target), s_guess, p_guess));
   }
 
+  // The same from a converged (s, Δp), for derivatives (one scalar type: double or Jet): one
+  // circuit state in Dual<V> gives the state, its Jacobian J in (s, Δp) and its derivatives in
+  // the parameters. The Newton step δ = J⁻¹r carries the implicit function's derivative
+  // (newton2), and every state quantity q follows it to first order, q − q_s·δs − q_Δp·δΔp:
+  // the state at the stepped point up to δ² (round-off, the point having converged), for one
+  // circuit state in Jets instead of two (the step's and the finish's). Where the step is not
+  // within the tolerance (the guess had not converged) this is inverse_from.
+  template <class V>
+  OperatingPoint<V> inverse_linearised(const V& w_e, const V& w_o, Load load, const V& target, const V& s_guess,
+                                       const V& p_guess) const {
+    static_assert(!num::is_lanes_v<V>, "one point at a time");
+    using D = num::Dual<V>;
+    const D s = D::variable(s_guess, 0), p = D::variable(p_guess, 1);
+    const D e_1 = schedule_eps_1(s, options.schedule_rounding), e_2 = schedule_eps_2(s, options.schedule_rounding);
+    const CircuitState<D> st =
+        circuit_state(circuit, loss_1, loss_2, D_1, D_2, D(w_e), D(w_o), e_1, e_2, p, options.sign_smoothing);
+    const D r1 = st.unit_1.Q - st.unit_2.Q;
+    const D r2 = load == Load::engine_torque ? D(st.M_e - target) : D(st.M_o - target);
+    const auto det = r1.d0 * r2.d1 - r1.d1 * r2.d0;
+    const V ds = (r1.v * r2.d1 - r2.v * r1.d1) / det;
+    const V dq = (r2.v * r1.d0 - r1.v * r2.d0) / det;
+    const double tol = options.tolerance;
+    const bool small = std::isfinite(num::to_double(ds)) && std::isfinite(num::to_double(dq)) &&
+                       std::abs(num::to_double(ds)) <= tol * (std::abs(num::to_double(s_guess)) + 1.0) &&
+                       std::abs(num::to_double(dq)) <= tol * (std::abs(num::to_double(p_guess)) + 1e5);
+    if (!small) return inverse_from(w_e, w_o, load, target, s_guess, p_guess);
+    const auto lin = [&](const D& q) { return V(q.v - q.d0 * ds - q.d1 * dq); };
+    const auto lin_unit = [&](const UnitState<D>& u) { return UnitState<V>{lin(u.Q), lin(u.M), lin(u.Q_loss), lin(u.M_loss)}; };
+    const CircuitState<V> sv{lin(st.omega_1), lin(st.omega_2), lin_unit(st.unit_1), lin_unit(st.unit_2),
+                             lin(st.M_e),     lin(st.M_o),     lin(st.L_gear_1),    lin(st.L_gear_2), lin(st.L_mech)};
+    detail::NewtonResult<V> n{V(s_guess - ds), V(p_guess - dq), num::constant<V>(1.0), true};
+    return finish_inverse(w_e, w_o, n, lin(e_1), lin(e_2), &sv);
+  }
+
   template <class V> OperatingPoint<V> inverse(const V& w_e, const V& w_o, Load load, const V& target) const {
     const V two = num::constant<V>(2.0);
     const UnitSpeeds<V> w = unit_speeds(circuit, w_e, w_o);
@@ -296,13 +330,19 @@ template <class Circuit, class B1, class B2, class P> struct SteadyStateKernel {
 
   // The operating point of an inverse solve's Newton result (s, Δp); |s| > 2 is eps_range.
   template <class V> OperatingPoint<V> finish_inverse(const V& w_e, const V& w_o, const detail::NewtonResult<V>& n) const {
+    return finish_inverse(w_e, w_o, n, schedule_eps_1(n.x, options.schedule_rounding),
+                          schedule_eps_2(n.x, options.schedule_rounding), static_cast<const CircuitState<V>*>(nullptr));
+  }
+  // With the settings, and the circuit state where the caller has it (else it is computed).
+  template <class V>
+  OperatingPoint<V> finish_inverse(const V& w_e, const V& w_o, const detail::NewtonResult<V>& n, const V& e_1, const V& e_2,
+                                   const CircuitState<V>* state) const {
     const V s = n.x;
     const V out_of_range =
         num::select(num::gt(V(num::abs(s)), num::constant<V>(2.0)), num::constant<V>(status::eps_range), num::constant<V>(0.0));
     detail::NewtonResult<V> m = n;
     m.x = w_o;
-    OperatingPoint<V> op = finish(w_e, w_o, schedule_eps_1(s, options.schedule_rounding),
-                                  schedule_eps_2(s, options.schedule_rounding), s, m, out_of_range);
+    OperatingPoint<V> op = finish(w_e, w_o, e_1, e_2, s, m, out_of_range, state);
     op.omega_o = w_o;
     return op;
   }
@@ -316,9 +356,11 @@ template <class Circuit, class B1, class B2, class P> struct SteadyStateKernel {
 
   template <class V>
   OperatingPoint<V> finish(const V& w_e, const V& w_o, const V& e_1, const V& e_2, const V& s,
-                           const detail::NewtonResult<V>& n, const V& extra_status) const {
+                           const detail::NewtonResult<V>& n, const V& extra_status,
+                           const CircuitState<V>* state = nullptr) const {
     const V zero = num::constant<V>(0.0), nan = num::constant<V>(std::numeric_limits<double>::quiet_NaN());
-    const CircuitState<V> st = circuit_state(circuit, loss_1, loss_2, D_1, D_2, w_e, w_o, e_1, e_2, n.p, options.sign_smoothing);
+    const CircuitState<V> st =
+        state ? *state : circuit_state(circuit, loss_1, loss_2, D_1, D_2, w_e, w_o, e_1, e_2, n.p, options.sign_smoothing);
     OperatingPoint<V> op;
     op.omega_e = w_e;
     op.omega_o = w_o;
@@ -457,14 +499,17 @@ void solve_inverse_points(const Transmission<T>& t, std::size_t n, const T* omeg
 
 // Inverse solves from given guesses at n points with the kernel bound once (for Jets: a
 // design's duty points from their double solutions, without binding the loss models in Jets
-// per point): out[j] = solve_inverse_from(t, omega_e[j], omega_o[j], load, target[j], s[j], dp[j], o).
+// per point): out[j] = solve_inverse_from(t, omega_e[j], omega_o[j], load, target[j], s[j], dp[j], o), to
+// round-off where the guess has converged, at one circuit state in T per point (the kernel's
+// inverse_linearised; T a scalar: double or Jet).
 template <class T>
 void solve_inverse_from_points(const Transmission<T>& t, std::size_t n, const T* omega_e, const T* omega_o, Load load,
                                const T* target, const T* s_guess, const T* dp_guess, OperatingPoint<T>* out,
                                const SolverOptions& o = {}) {
   o.validate();
   with_kernel(t, o, [&](const auto& k) {
-    for (std::size_t j = 0; j < n; ++j) out[j] = k.inverse_from(omega_e[j], omega_o[j], load, target[j], s_guess[j], dp_guess[j]);
+    for (std::size_t j = 0; j < n; ++j)
+      out[j] = k.inverse_linearised(omega_e[j], omega_o[j], load, target[j], s_guess[j], dp_guess[j]);
     return 0;
   });
 }

@@ -15,6 +15,7 @@
 // control law or a unit passes zero speed (lockup) — unsmoothed, the friction torque
 // flips there and Δp jumps by several per cent. |·| in the constraints is left as it
 // is: it is smooth wherever the constraint can be active.
+#include <algorithm>
 #include <array>
 #include <optional>
 #include <string>
@@ -140,10 +141,16 @@ class DutyEvaluator final : public Evaluator {
   // The evaluations of the m designs in x (m = 1 for double and Jet; up to kLanes, one per
   // lane, for Lanes) into out[0..m).
   template <class T> void run(const T* x, Evaluation* out, int m) const;
-  // The duty and requirement points of the design with parameter values v, solved inverse with
-  // one kernel binding; Jets start from the double solutions `from` (one Newton step each).
+  // Duty and requirement points [b, e) (at most chunk<T>) of transmission t with final drive
+  // i_fr, solved inverse with one kernel binding into out; Jets start from the double
+  // solutions from[b, e) (one Newton step each).
+  template <class T> static constexpr std::size_t chunk = std::max<std::size_t>(8, 16384 / sizeof(OperatingPoint<T>));
   template <class T>
-  std::vector<OperatingPoint<T>> solve(const std::array<T, kParameters>& v, const OperatingPoint<double>* from) const;
+  void solve(const Transmission<T>& t, const T& i_fr, const OperatingPoint<double>* from, std::size_t b, std::size_t e,
+             OperatingPoint<T>* out) const;
+  // All the points of the design with parameter values v.
+  template <class T>
+  std::vector<OperatingPoint<T>> solve_all(const std::array<T, kParameters>& v, const OperatingPoint<double>* from) const;
   const DesignProblem& p_;
   Objective objective_;
   std::optional<double> max_size_;
