@@ -11,7 +11,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
-#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <string>
@@ -84,7 +83,7 @@ int main(int argc, char** argv) {
     }
     // Evaluation rates at the start design: the best of alternating windows.
     const std::vector<double> x = p.space.start();
-    const double window = check ? 0.02 : (std::getenv("W") ? std::atof(std::getenv("W")) : 0.08);
+    const double window = check ? 0.02 : 0.08;
     const auto rate = [&](bool derivatives) {
       int k = 0;
       const auto t0 = Clock::now();

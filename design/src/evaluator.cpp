@@ -51,8 +51,21 @@ DutyEvaluator::DutyEvaluator(const DesignProblem& p, Objective objective, std::o
   all_ = p.duty;
   all_.insert(all_.end(), p.req.points.begin(), p.req.points.end());
   const Requirements& r = p.req;
+  // A duty that repeats a point (a cycle's samples at one cruise speed) solves it once; its
+  // constraints are the same rows, which the solvers need once (distinct_constraints()).
+  rep_.resize(all_.size());
+  for (std::size_t i = 0; i < all_.size(); ++i) {
+    const auto same = [&](std::size_t u) {
+      return all_[u].omega_e == all_[i].omega_e && all_[u].v == all_[i].v && all_[u].F == all_[i].F;
+    };
+    const auto it = std::find_if(unique_.begin(), unique_.end(), same);
+    rep_[i] = std::size_t(it - unique_.begin());
+    if (it == unique_.end()) unique_.push_back(i);
+  }
   for (std::size_t i = 0; i < all_.size(); ++i) {
     const std::string at = point_label(all_[i], i);
+    const bool first = unique_[rep_[i]] == i;
+    const std::size_t before = info_.size();
     if (std::isfinite(r.dp_max)) info_.push_back({"dp[" + at + "]", "bar", r.dp_max / units::bar, true});
     if (r.speed_law != SpeedLaw::none) {
       // The bound depends on the displacement: Evaluation::bound has it per design.
@@ -61,11 +74,22 @@ DutyEvaluator::DutyEvaluator(const DesignProblem& p, Objective objective, std::o
     }
     info_.push_back({"schedule[" + at + "]", "|s|", 2.0, true});
     if (std::isfinite(r.engine_power)) info_.push_back({"engine_power[" + at + "]", "kW", r.engine_power / units::kW, true});
+    if (first)
+      for (std::size_t j = before; j < info_.size(); ++j) distinct_.push_back(int(j));
   }
+  const std::size_t per_point_end = info_.size();
+  per_point_ = all_.empty() ? 0 : per_point_end / all_.size();
   if (r.lockup_low) info_.push_back({"lockup_speed_min", "km/h", *r.lockup_low / units::kmh, false});
   if (r.lockup_high) info_.push_back({"lockup_speed_max", "km/h", *r.lockup_high / units::kmh, true});
   if (r.max_size_cm3) info_.push_back({"size", "cm3/rev", *r.max_size_cm3, true});
   if (max_size_) info_.push_back({"size_pareto", "cm3/rev", *max_size_, true});
+  for (std::size_t j = per_point_end; j < info_.size(); ++j) distinct_.push_back(int(j));
+}
+
+std::vector<int> Evaluator::distinct_constraints() const {
+  std::vector<int> all(constraints().size());
+  for (std::size_t j = 0; j < all.size(); ++j) all[j] = int(j);
+  return all;
 }
 
 template <class T>
@@ -75,7 +99,7 @@ void DutyEvaluator::solve(const Transmission<T>& t, const T& i_fr, const Operati
   const std::size_t np = e - b;
   std::array<T, chunk<T>> w_e, w_o, M_o;
   for (std::size_t j = 0; j < np; ++j) {
-    const DutyPoint& d = all_[b + j];
+    const DutyPoint& d = all_[unique_[b + j]];
     w_e[j] = T(d.omega_e);
     w_o[j] = T(d.v) * i_fr / radius;
     M_o[j] = T(d.F) * radius / i_fr;
@@ -94,10 +118,10 @@ void DutyEvaluator::solve(const Transmission<T>& t, const T& i_fr, const Operati
 }
 
 template <class T>
-std::vector<OperatingPoint<T>> DutyEvaluator::solve_all(const std::array<T, kParameters>& v,
-                                                        const OperatingPoint<double>* from) const {
+std::vector<OperatingPoint<T>> DutyEvaluator::solve_unique(const std::array<T, kParameters>& v,
+                                                           const OperatingPoint<double>* from) const {
   const Transmission<T> t = make_transmission<T>(p_.space, p_.base, v);
-  std::vector<OperatingPoint<T>> ops(all_.size());
+  std::vector<OperatingPoint<T>> ops(unique_.size());
   for (std::size_t b = 0; b < ops.size(); b += chunk<T>) solve<T>(t, v[5], from, b, std::min(ops.size(), b + chunk<T>), ops.data() + b);
   return ops;
 }
@@ -119,7 +143,8 @@ template <class T> void DutyEvaluator::run(const T* x, Evaluation* out, int m) c
   // The points chunk by chunk, keeping what the figures take: an evaluation's memory stays
   // small (in Jets a whole OperatingPoint per point is 1.8 kB; past malloc's trim threshold,
   // freeing it returns pages the next evaluation faults in again).
-  std::vector<PointFigures<T>> ops(np);
+  const std::size_t nu = unique_.size();
+  std::vector<PointFigures<T>> figures(nu);
   {
     std::vector<OperatingPoint<double>> od;
     if constexpr (std::is_same_v<T, Jet>) {
@@ -127,7 +152,7 @@ template <class T> void DutyEvaluator::run(const T* x, Evaluation* out, int m) c
       // the derivatives of the implicit solution at a fraction of the cost).
       std::array<double, kParameters> vd{};
       for (int k = 0; k < kParameters; ++k) vd[k] = v[k].a;
-      od = solve_all<double>(vd, nullptr);
+      od = solve_unique<double>(vd, nullptr);
       for (const OperatingPoint<double>& o : od)
         if (int(o.status) & status::unsolved) {
           out[0] = Evaluation{};
@@ -136,64 +161,63 @@ template <class T> void DutyEvaluator::run(const T* x, Evaluation* out, int m) c
     }
     const Transmission<T> t = make_transmission<T>(s, p_.base, v);
     std::array<OperatingPoint<T>, chunk<T>> part;
-    for (std::size_t b = 0; b < np; b += chunk<T>) {
-      const std::size_t e = std::min(np, b + chunk<T>);
+    for (std::size_t b = 0; b < nu; b += chunk<T>) {
+      const std::size_t e = std::min(nu, b + chunk<T>);
       solve<T>(t, i_fr, od.data(), b, e, part.data());
       for (std::size_t j = b; j < e; ++j) {
         const OperatingPoint<T>& o = part[j - b];
-        ops[j] = {o.P_loss, o.dp, o.omega_1, o.omega_2, o.s, o.P_in, o.status};
+        figures[j] = {o.P_loss, o.dp, o.omega_1, o.omega_2, o.s, o.P_in, o.status};
       }
     }
   }
   // A design with a point not solved has no numbers (lane by lane).
   std::array<bool, kLanes> unsolved{};
-  for (const PointFigures<T>& op : ops)
+  for (const PointFigures<T>& op : figures)
     for (int k = 0; k < m; ++k) unsolved[k] = unsolved[k] || (int(num::to_double(op.status, k)) & status::unsolved);
   // Constraint values and bounds are reported, not differentiated: in Jets only their value
   // parts are computed (R = double), the constraints g themselves carry the derivatives.
   using R = decltype(num::dpart(std::declval<T>()));
   const auto val = [](const T& y) { return num::dpart(y); };
-  std::vector<T> g;
-  std::vector<R> value, bound;
-  g.reserve(info_.size());
-  value.reserve(info_.size());
-  bound.reserve(info_.size());
+  // Rows written in place (push_back is a call per row here, a sixth of an evaluation): c per
+  // point, a repeated point's copied from its first occurrence.
+  const std::size_t rows = info_.size(), c = np > 0 ? per_point_ : 0;
+  std::vector<T> g(rows);
+  std::vector<R> value(rows), bound(rows);
   T loss(0.0);
   double weight = 0;
   const T n1 = rated_speed<T>(r, true, v[3]), n2 = rated_speed<T>(r, false, v[4]);
   for (std::size_t j = 0; j < np; ++j) {
     const DutyPoint& d = all_[j];
-    const PointFigures<T>& op = ops[j];
+    const PointFigures<T>& op = figures[rep_[j]];
     loss = loss + d.weight * op.P_loss;
     weight += d.weight;
-    if (std::isfinite(r.dp_max)) {
-      value.push_back(R(num::abs(val(op.dp)) / units::bar));
-      bound.push_back(R(r.dp_max / units::bar));
-      g.push_back(T(num::abs(op.dp) / r.dp_max - 1.0));
+    std::size_t q = j * c;
+    if (const std::size_t first = unique_[rep_[j]]; first != j) {
+      std::copy_n(g.begin() + std::ptrdiff_t(first * c), c, g.begin() + std::ptrdiff_t(q));
+      std::copy_n(value.begin() + std::ptrdiff_t(first * c), c, value.begin() + std::ptrdiff_t(q));
+      std::copy_n(bound.begin() + std::ptrdiff_t(first * c), c, bound.begin() + std::ptrdiff_t(q));
+      continue;
     }
+    const auto row = [&](const R& x, const R& bnd, const T& gj) {
+      value[q] = x;
+      bound[q] = bnd;
+      g[q++] = gj;
+    };
+    if (std::isfinite(r.dp_max)) row(R(num::abs(val(op.dp)) / units::bar), R(r.dp_max / units::bar), T(num::abs(op.dp) / r.dp_max - 1.0));
     if (r.speed_law != SpeedLaw::none) {
-      value.push_back(R(num::abs(val(op.omega_1)) / units::rpm));
-      bound.push_back(R(val(n1) / units::rpm));
-      g.push_back(T(num::abs(op.omega_1) / n1 - 1.0));
-      value.push_back(R(num::abs(val(op.omega_2)) / units::rpm));
-      bound.push_back(R(val(n2) / units::rpm));
-      g.push_back(T(num::abs(op.omega_2) / n2 - 1.0));
+      row(R(num::abs(val(op.omega_1)) / units::rpm), R(val(n1) / units::rpm), T(num::abs(op.omega_1) / n1 - 1.0));
+      row(R(num::abs(val(op.omega_2)) / units::rpm), R(val(n2) / units::rpm), T(num::abs(op.omega_2) / n2 - 1.0));
     }
-    value.push_back(R(num::abs(val(op.s))));
-    bound.push_back(R(2.0));
-    g.push_back(T(num::abs(op.s) / 2.0 - 1.0));
-    if (std::isfinite(r.engine_power)) {
-      value.push_back(R(val(op.P_in) / units::kW));
-      bound.push_back(R(r.engine_power / units::kW));
-      g.push_back(T(op.P_in / r.engine_power - 1.0));
-    }
+    row(R(num::abs(val(op.s))), R(2.0), T(num::abs(op.s) / 2.0 - 1.0));
+    if (std::isfinite(r.engine_power)) row(R(val(op.P_in) / units::kW), R(r.engine_power / units::kW), T(op.P_in / r.engine_power - 1.0));
   }
   // Lockup vehicle speed at the duty's engine speed.
   const T v_lock = lockup_ratio_of<T>(s, v) * T(r.lockup_engine_speed) * radius / i_fr;
+  std::size_t q = np * c;
   const auto add = [&](const T& x, double bnd, const T& gj) {
-    value.push_back(val(x));
-    bound.push_back(R(bnd));
-    g.push_back(gj);
+    value[q] = val(x);
+    bound[q] = R(bnd);
+    g[q++] = gj;
   };
   if (r.lockup_low) add(T(v_lock / units::kmh), *r.lockup_low / units::kmh, T(1.0 - v_lock / *r.lockup_low));
   if (r.lockup_high) add(T(v_lock / units::kmh), *r.lockup_high / units::kmh, T(v_lock / *r.lockup_high - 1.0));
@@ -211,12 +235,14 @@ template <class T> void DutyEvaluator::run(const T* x, Evaluation* out, int m) c
     e.loss_kW = at(loss_kW);
     e.size_cm3 = at(size);
     e.figures = {e.objective, e.loss_kW, e.size_cm3};
-    e.g.reserve(g.size());
-    e.value.reserve(value.size());
-    e.bound.reserve(bound.size());
-    for (const T& y : g) e.g.push_back(at(y));
-    for (const R& y : value) e.value.push_back(at(y));
-    for (const R& y : bound) e.bound.push_back(at(y));
+    e.g.resize(rows);
+    e.value.resize(rows);
+    e.bound.resize(rows);
+    for (std::size_t j = 0; j < rows; ++j) {
+      e.g[j] = at(g[j]);
+      e.value[j] = at(value[j]);
+      e.bound[j] = at(bound[j]);
+    }
     if constexpr (std::is_same_v<T, Jet>) set_derivatives(e, f, g, s.n_free());
   }
 }
@@ -253,7 +279,10 @@ std::vector<Evaluation> DutyEvaluator::evaluate_batch(const double* x, int count
 }
 
 std::vector<OperatingPoint<double>> DutyEvaluator::points(const double* x) const {
-  return solve_all<double>(p_.space.values(x), nullptr);
+  const std::vector<OperatingPoint<double>> u = solve_unique<double>(p_.space.values(x), nullptr);
+  std::vector<OperatingPoint<double>> ops(all_.size());
+  for (std::size_t j = 0; j < ops.size(); ++j) ops[j] = u[rep_[j]];
+  return ops;
 }
 
 }  // namespace hmt::design

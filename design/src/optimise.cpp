@@ -33,9 +33,13 @@ struct Stop {};
 // eval() throws Stop.
 class Scaled {
  public:
-  Scaled(const Evaluator& ev, const FreeVariables& s, const SolverSpec& spec) : ev_(ev), s_(s), spec_(spec), t0_(Clock::now()) {}
+  // The solvers see the evaluator's distinct constraints only (Evaluator::distinct_constraints).
+  Scaled(const Evaluator& ev, const FreeVariables& s, const SolverSpec& spec)
+      : ev_(ev), s_(s), spec_(spec), rows_(ev.distinct_constraints()), t0_(Clock::now()) {
+    all_rows_ = rows_.size() == ev.constraints().size();
+  }
   int n() const { return ev_.n(); }
-  int m() const { return int(ev_.constraints().size()); }
+  int m() const { return int(rows_.size()); }
   bool cheap() const { return ev_.cheap(); }
   std::vector<double> x_of(const double* z) const { return s_.from_unit(std::vector<double>(z, z + n())); }
   double range(int i) const { const Variable& v = s_.vars[std::size_t(i)]; return v.upper - v.lower; }
@@ -59,6 +63,7 @@ class Scaled {
       throw Stop{};
     }
     ++(derivatives ? gradient_evaluations : evaluations);
+    if (!all_rows_ && e.solved) keep_rows(e);
     if (derivatives && e.solved) {
       // d/dz = d/dx · (upper − lower)
       for (int i = 0; i < n(); ++i) e.d_objective[i] *= range(i);
@@ -112,9 +117,26 @@ class Scaled {
   bool interrupted = false;
 
  private:
+  // e's constraints reduced to rows_ (in place: rows_ is increasing).
+  void keep_rows(Evaluation& e) const {
+    const std::size_t n = std::size_t(this->n());
+    for (std::size_t k = 0; k < rows_.size(); ++k) {
+      const std::size_t j = std::size_t(rows_[k]);
+      e.g[k] = e.g[j];
+      if (k < e.value.size() && j < e.value.size()) e.value[k] = e.value[j];
+      if (k < e.bound.size() && j < e.bound.size()) e.bound[k] = e.bound[j];
+      if (!e.d_g.empty()) std::copy_n(e.d_g.begin() + std::ptrdiff_t(j * n), n, e.d_g.begin() + std::ptrdiff_t(k * n));
+    }
+    e.g.resize(rows_.size());
+    if (e.value.size() > rows_.size()) e.value.resize(rows_.size());
+    if (e.bound.size() > rows_.size()) e.bound.resize(rows_.size());
+    if (!e.d_g.empty()) e.d_g.resize(rows_.size() * n);
+  }
   const Evaluator& ev_;
   const FreeVariables& s_;
   const SolverSpec& spec_;
+  std::vector<int> rows_;
+  bool all_rows_ = true;
   Clock::time_point t0_, last_ = Clock::now();
 };
 
@@ -318,7 +340,8 @@ Attempt run_ipopt(Scaled& f, const std::vector<double>& z0, const SolverSpec& sp
   Ipopt::SmartPtr<DesignNlp> nlp = new DesignNlp(f, z0, hessian);
   Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
   auto o = app->Options();
-  o->SetIntegerValue("print_level", 0);
+  o->SetIntegerValue("print_level", std::getenv("HMT_IPOPT_TIMING") ? 5 : 0);
+  if (std::getenv("HMT_IPOPT_TIMING")) o->SetStringValue("print_timing_statistics", "yes");
   o->SetStringValue("sb", "yes");
   if (!hessian) o->SetStringValue("hessian_approximation", "limited-memory");
   // Monotone barrier from μ = 0.01 (Ipopt's default start is 0.1): the starts lie inside the

@@ -105,6 +105,10 @@ class Evaluator {
   virtual const std::vector<ConstraintInfo>& constraints() const = 0;
   // Names (with units) of Evaluation::figures: the objective first, then what a report shows.
   virtual std::vector<std::string> figure_names() const = 0;
+  // The constraints a solver needs, as indices into constraints(), in order: one of each set
+  // that are the same function of the design (a duty repeating a point repeats its rows).
+  // Evaluations still carry every constraint; the others equal one of these. Default: all.
+  virtual std::vector<int> distinct_constraints() const;
   virtual ThreadSafety thread_safety() const { return ThreadSafety::none; }
   // Whether an evaluation with gradients costs microseconds, so that a solver may difference
   // gradients for second derivatives (Ipopt's Hessian, optimise.hpp). Default: no.
@@ -127,6 +131,7 @@ class DutyEvaluator final : public Evaluator {
                 bool smooth = true);
   int n() const override { return p_.space.n_free(); }
   const std::vector<ConstraintInfo>& constraints() const override { return info_; }
+  std::vector<int> distinct_constraints() const override { return distinct_; }
   std::vector<std::string> figure_names() const override;
   ThreadSafety thread_safety() const override { return ThreadSafety::constant; }  // no state but the problem's
   bool cheap() const override { return true; }  // a few steady solves
@@ -141,22 +146,26 @@ class DutyEvaluator final : public Evaluator {
   // The evaluations of the m designs in x (m = 1 for double and Jet; up to kLanes, one per
   // lane, for Lanes) into out[0..m).
   template <class T> void run(const T* x, Evaluation* out, int m) const;
-  // Duty and requirement points [b, e) (at most chunk<T>) of transmission t with final drive
+  // Distinct points unique_[b, e) (at most chunk<T>) of transmission t with final drive
   // i_fr, solved inverse with one kernel binding into out; Jets start from the double
   // solutions from[b, e) (one Newton step each).
   template <class T> static constexpr std::size_t chunk = std::max<std::size_t>(8, 16384 / sizeof(OperatingPoint<T>));
   template <class T>
   void solve(const Transmission<T>& t, const T& i_fr, const OperatingPoint<double>* from, std::size_t b, std::size_t e,
              OperatingPoint<T>* out) const;
-  // All the points of the design with parameter values v.
+  // The distinct points (unique_) of the design with parameter values v.
   template <class T>
-  std::vector<OperatingPoint<T>> solve_all(const std::array<T, kParameters>& v, const OperatingPoint<double>* from) const;
+  std::vector<OperatingPoint<T>> solve_unique(const std::array<T, kParameters>& v, const OperatingPoint<double>* from) const;
   const DesignProblem& p_;
   Objective objective_;
   std::optional<double> max_size_;
   SolverOptions options_;
   std::vector<DutyPoint> all_;  // duty, then requirement points
+  std::vector<std::size_t> unique_;  // the first of each set of equal points (ω_e, v, F), in all_
+  std::vector<std::size_t> rep_;     // per point of all_: its set's position in unique_
   std::vector<ConstraintInfo> info_;
+  std::vector<int> distinct_;  // constraints of the points in unique_, and the design's own
+  std::size_t per_point_ = 0;  // constraints per point (rows j·per_point_ … of point j)
 };
 
 }  // namespace hmt::design
