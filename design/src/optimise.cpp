@@ -349,6 +349,13 @@ Attempt run_ipopt(Scaled& f, const std::vector<double>& z0, const SolverSpec& sp
   // (docs/benchmarks/optimise-epyc-2core-stop18.txt).
   o->SetStringValue("mu_strategy", "monotone");
   o->SetNumericValue("mu_init", 0.01);
+  // MUMPS for a KKT system of a few hundred rows: its default workspace (ten times its
+  // estimate) is allocated and faulted in at every factorisation, and its automatic ordering
+  // costs more than AMD saves here: 25-30 % of the wall time on the shipped problems
+  // (docs/benchmarks/optimise-epyc-2core-stop19.txt). Ipopt enlarges the workspace itself
+  // when MUMPS asks for more.
+  o->SetIntegerValue("mumps_mem_percent", 10);
+  o->SetIntegerValue("mumps_pivot_order", 0);
   o->SetNumericValue("tol", spec.tolerance);
   o->SetNumericValue("constr_viol_tol", 1e-8);
   o->SetNumericValue("acceptable_tol", 1e-6);
