@@ -12,6 +12,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstring>
+#include <exception>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -22,7 +23,8 @@
 using namespace hmt;
 using Clock = std::chrono::steady_clock;
 
-int main(int argc, char** argv) {
+namespace {
+int run(int argc, char** argv) {
   std::string dir = HMT_PROBLEMS_DIR;
   bool check = false, rates_only = false;
   std::string only;
@@ -106,4 +108,15 @@ int main(int argc, char** argv) {
   for (const auto& r : rates)
     std::printf("%-36s %7d %16.0f %22.0f %14.2f x\n", r.name.c_str(), r.points, r.per_s, r.per_s_grad, r.per_s / r.per_s_grad);
   return ok ? 0 : 1;
+}
+}  // namespace
+
+// A problem that does not load (or a solver that throws) ends the benchmark with its message.
+int main(int argc, char** argv) {
+  try {
+    return run(argc, argv);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "optimise: %s\n", e.what());
+    return 2;
+  }
 }

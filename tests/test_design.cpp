@@ -596,3 +596,57 @@ TEST_CASE("Every shipped design problem: the batch evaluation equals single eval
   }
   CHECK(files >= 10);
 }
+
+TEST_CASE("A duty that repeats a point: solved once, its constraint rows given to the solvers once, the same optimum", "[design][duty]") {
+  // The four-point duty with its second point repeated three more times (a cycle's samples at
+  // one cruise speed), against the same duty with that point's weight summed.
+  DesignProblem merged = make_problem(true, {1, 3, 4});
+  DesignProblem repeated = merged;
+  const DutyPoint twice = repeated.duty[1];
+  merged.duty[1].weight = 4 * twice.weight;
+  for (int k = 0; k < 3; ++k) repeated.duty.push_back(twice);
+  const DutyEvaluator a(merged, Objective::loss), b(repeated, Objective::loss);
+  const int per_point = int(b.constraints().size() / 7);
+  REQUIRE(int(a.constraints().size()) == 4 * per_point);
+  REQUIRE(int(b.constraints().size()) == 7 * per_point);
+  // Distinct rows: the first four points' (the repeats are rows 4·c … 7·c − 1).
+  const std::vector<int> distinct = b.distinct_constraints();
+  REQUIRE(int(distinct.size()) == 4 * per_point);
+  for (int j = 0; j < 4 * per_point; ++j) CHECK(distinct[std::size_t(j)] == j);
+  test::Rng rng(7);
+  for (int trial = 0; trial < 5; ++trial) {
+    const std::vector<double> x = random_point(rng, merged.space);
+    for (const bool grad : {false, true}) {
+      const Evaluation ea = a.evaluate(x.data(), grad), eb = b.evaluate(x.data(), grad);
+      REQUIRE(ea.solved == eb.solved);
+      if (!ea.solved) continue;
+      CHECK_THAT(eb.objective, Catch::Matchers::WithinRel(ea.objective, 1e-13));
+      for (int j = 0; j < 4 * per_point; ++j) CHECK(eb.g[std::size_t(j)] == ea.g[std::size_t(j)]);
+      // A repeat's rows equal the first occurrence's, values and derivatives.
+      for (int k = 0; k < 3; ++k)
+        for (int c = 0; c < per_point; ++c) {
+          const std::size_t r = std::size_t((4 + k) * per_point + c), f = std::size_t(per_point + c);
+          CHECK(eb.g[r] == eb.g[f]);
+          CHECK(eb.value[r] == eb.value[f]);
+          if (grad)
+            for (int i = 0; i < b.n(); ++i) CHECK(eb.d_g[r * 3 + std::size_t(i)] == eb.d_g[f * 3 + std::size_t(i)]);
+        }
+      if (grad)
+        for (int i = 0; i < b.n(); ++i) CHECK_THAT(eb.d_objective[std::size_t(i)], Catch::Matchers::WithinRel(ea.d_objective[std::size_t(i)], 1e-11));
+    }
+  }
+  // The reported points: every repeat solved (equal to its first occurrence).
+  const std::vector<double> x0 = merged.space.start();
+  const auto pts = b.points(x0.data());
+  REQUIRE(pts.size() == 7);
+  for (int k = 4; k < 7; ++k) CHECK(pts[std::size_t(k)].P_loss == pts[1].P_loss);
+  // The same optimum (the solvers see the same constraint set).
+  SolverSpec spec;
+  spec.solver = SolverChoice::parse("ipopt");
+  spec.starts = 2;
+  const RunResult ra = optimise(a, merged.space, spec), rb = optimise(b, repeated.space, spec);
+  REQUIRE(ra.is_success());
+  REQUIRE(rb.is_success());
+  CHECK_THAT(rb.eval.objective, Catch::Matchers::WithinRel(ra.eval.objective, 1e-7));
+  CHECK(rb.eval.g.size() == b.constraints().size());  // the result still carries every row
+}
