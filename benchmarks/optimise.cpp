@@ -2,10 +2,10 @@
 // solver — objective, status, evaluations and wall time — and the rate of whole-duty
 // objective evaluations (double, and with Jet gradients).
 //
-//   optimise [--problems DIR] [--check] [--solver NAME] [--rates]
+//   optimise [--problems DIR] [--check] [--solver NAME] [--rates | --no-rates]
 //     --check: one problem, two solvers; non-zero exit on failure
 //     --solver: that solver only (e.g. ipopt)
-//     --rates: the evaluation rates only (no solver runs)
+//     --rates: the evaluation rates only (no solver runs); --no-rates: the solver runs only
 // The rates are the best of five alternating windows of value and gradient evaluations, so
 // that a slow phase of a shared machine does not fall on one of the two only.
 #include <algorithm>
@@ -26,15 +26,16 @@ using Clock = std::chrono::steady_clock;
 namespace {
 int run(int argc, char** argv) {
   std::string dir = HMT_PROBLEMS_DIR;
-  bool check = false, rates_only = false;
+  bool check = false, rates_only = false, no_rates = false;
   std::string only;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--problems") && i + 1 < argc) dir = argv[++i];
     else if (!std::strcmp(argv[i], "--check")) check = true;
     else if (!std::strcmp(argv[i], "--rates")) rates_only = true;
+    else if (!std::strcmp(argv[i], "--no-rates")) no_rates = true;
     else if (!std::strcmp(argv[i], "--solver") && i + 1 < argc) only = argv[++i];
     else {
-      std::fprintf(stderr, "usage: optimise [--problems DIR] [--check] [--solver NAME] [--rates]\n");
+      std::fprintf(stderr, "usage: optimise [--problems DIR] [--check] [--solver NAME] [--rates | --no-rates]\n");
       return 2;
     }
   }
@@ -83,6 +84,7 @@ int run(int argc, char** argv) {
                   r.eval.objective, r.evaluations, r.gradient_evaluations, r.wall_s);
       if ((s == "ipopt" || s == "nlopt") && !r.is_success()) ok = false;
     }
+    if (no_rates) continue;
     // Evaluation rates at the start design: the best of alternating windows.
     const std::vector<double> x = p.space.start();
     const double window = check ? 0.02 : 0.08;
