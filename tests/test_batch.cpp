@@ -163,3 +163,46 @@ TEST_CASE("A batch of designs equals scalar solves of each design", "[batch][des
   }
   require_same(out, ref, 1e-9);
 }
+
+TEST_CASE("The inverse batch near lockup, its retried lanes solved together, equals the scalar loop", "[batch]") {
+  Rng r(610);
+  const Transmission<double> t = random_transmission(r, true, LossKind::pourmovahed, true);
+  // The output speed at which unit 1 or 2 stands still (the kinematics are linear in ω_o).
+  const auto& c = std::get<OutputCoupled<double>>(t.circuit);
+  const UnitSpeeds<double> a = unit_speeds(c, 1.0, 0.0), b = unit_speeds(c, 1.0, 1.0);
+  const double r1 = a.omega_1 / (a.omega_1 - b.omega_1), r2 = a.omega_2 / (a.omega_2 - b.omega_2);
+  const double lock = std::isfinite(r1) && r1 > 0 ? r1 : r2;
+  REQUIRE(lock > 0);
+  // 1001 points (a tail packet), and 40 001 (streamed stores, then the retried rows written over them).
+  for (const Eigen::Index n : {Eigen::Index(1001), Eigen::Index(40001)}) {
+    InverseBatch in;
+    in.load = Load::output_torque;
+    in.omega_e.resize(n);
+    in.omega_o.resize(n);
+    in.target.resize(n);
+    for (Eigen::Index i = 0; i < n; ++i) {
+      in.omega_e[i] = r.uniform(1400, 2200) * units::rpm;
+      in.omega_o[i] = r.uniform(0.95, 1.05) * lock * in.omega_e[i];
+      in.target[i] = r.uniform(100, 900);
+    }
+    // Enough points need the other starts for the queue to fill several packets.
+    int retried = 0;
+    with_kernel(t, SolverOptions{}, [&](const auto& k) {
+      for (Eigen::Index i = 0; i < n; ++i)
+        retried += !k.inverse_first(in.omega_e[i], in.omega_o[i], in.load, in.target[i]).good;
+      return 0;
+    });
+    INFO(n << " points, " << retried << " retried");
+    CHECK(retried > 2 * kLanes);
+    PointTable scalar;
+    evaluate_scalar(t, in, scalar);
+    for (const int threads : {1, 2}) {
+      BatchOptions o;
+      o.threads = threads;
+      o.min_per_thread = 100;
+      PointTable batch;
+      evaluate(t, in, batch, o);
+      require_same(batch, scalar, 1e-9);
+    }
+  }
+}

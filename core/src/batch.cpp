@@ -1,6 +1,7 @@
 #include "hmt/batch.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cstdint>
 #include <stdexcept>
 #include <string>
@@ -124,6 +125,69 @@ template <class K> OperatingPoint<double> solve_one(const K& k, const InverseVie
   return k.inverse(in.omega_e[i], in.omega_o[i], in.load, in.target[i]);
 }
 
+// The packets of points [b, e) of a forward batch.
+template <class K> void solve_range(const K& k, const ForwardView& in, PointTable& out, Index b, Index e, bool streamed) {
+  for (Index i = b; i < e; i += kLanes) {
+    const Index m = std::min<Index>(kLanes, e - i);
+    if (streamed) store_lanes<true>(out, solve_lanes(k, in, i, m), i, m);
+    else store_lanes<false>(out, solve_lanes(k, in, i, m), i, m);
+  }
+}
+
+// The packets of points [b, e) of an inverse batch. Each packet is solved from the lossless
+// guess; the lanes that need other starts (the kernel's inverse_retry: near lockup, light
+// loads) are queued and retried kLanes at a time, so that a packet does not pay for its worst
+// lane. Lanes are independent (newton2), so every point's numbers are those of inverse().
+template <class K> void solve_range(const K& k, const InverseView& in, PointTable& out, Index b, Index e, bool streamed) {
+  struct Pending {
+    Index i;
+    double x, p, iterations, s0;
+    bool converged;
+  };
+  std::array<Pending, kLanes> queue;
+  int queued = 0;
+  const auto retry = [&] {
+    Lanes w_e, w_o, target;
+    typename K::template InverseStart<Lanes> st;
+    for (int l = 0; l < kLanes; ++l) {
+      const Pending& q = queue[std::size_t(std::min(l, queued - 1))];
+      w_e.set(l, in.omega_e[q.i]);
+      w_o.set(l, in.omega_o[q.i]);
+      target.set(l, in.target[q.i]);
+      st.n.x.set(l, q.x);
+      st.n.p.set(l, q.p);
+      st.n.iterations.set(l, q.iterations);
+      st.n.converged.m[l] = q.converged ? -1 : 0;
+      st.s0.set(l, q.s0);
+      st.good.m[l] = 0;
+    }
+    k.inverse_retry(w_e, w_o, in.load, target, st);
+    const OperatingPoint<Lanes> op = k.finish_inverse(w_e, w_o, st.n);
+    if (streamed) _mm_sfence();  // after the packets' streamed stores to these rows
+    for (int l = 0; l < queued; ++l) {
+      const Index i = queue[std::size_t(l)].i;
+      for_each_field([&](const char*, Eigen::ArrayXd& col, const Lanes& v) { col[i] = v[l]; }, out, op);
+    }
+    queued = 0;
+  };
+  for (Index i = b; i < e; i += kLanes) {
+    const Index m = std::min<Index>(kLanes, e - i);
+    const Lanes w_e = load_lanes(in.omega_e, i, m), w_o = load_lanes(in.omega_o, i, m), target = load_lanes(in.target, i, m);
+    const typename K::template InverseStart<Lanes> st = k.inverse_first(w_e, w_o, in.load, target);
+    // The packet's row as it stands; a queued lane's row is written again after its retry.
+    const OperatingPoint<Lanes> op = k.finish_inverse(w_e, w_o, st.n);
+    if (streamed) store_lanes<true>(out, op, i, m);
+    else store_lanes<false>(out, op, i, m);
+    if (num::all(st.good)) continue;
+    for (int l = 0; l < int(m); ++l) {
+      if (st.good.m[l]) continue;
+      queue[std::size_t(queued++)] = {i + l, st.n.x[l], st.n.p[l], st.n.iterations[l], st.s0[l], st.n.converged.m[l] != 0};
+      if (queued == kLanes) retry();
+    }
+  }
+  if (queued > 0) retry();
+}
+
 // Threads for n points: no more than one per min_per_thread points.
 int batch_threads(Index n, const BatchOptions& o) {
   const std::size_t per = std::max<std::size_t>(o.min_per_thread, 1);
@@ -142,11 +206,7 @@ bool run_batch(const Transmission<double>& t, const View& in, PointTable& out, c
     return parallel_for(
         std::size_t(n), threads, std::size_t(kLanes) * 64,
         [&](std::size_t b, std::size_t e) {
-          for (Index i = Index(b); i < Index(e); i += kLanes) {
-            const Index m = std::min<Index>(kLanes, Index(e) - i);
-            if (streamed) store_lanes<true>(out, solve_lanes(k, in, i, m), i, m);
-            else store_lanes<false>(out, solve_lanes(k, in, i, m), i, m);
-          }
+          solve_range(k, in, out, Index(b), Index(e), streamed);
           if (streamed) _mm_sfence();  // the streamed stores are seen before the join
         },
         o.cancel);

@@ -271,34 +271,40 @@ template <class Circuit, class B1, class B2, class P> struct SteadyStateKernel {
   }
 
   template <class V> OperatingPoint<V> inverse(const V& w_e, const V& w_o, Load load, const V& target) const {
-    const V two = num::constant<V>(2.0);
+    InverseStart<V> st = inverse_first(w_e, w_o, load, target);
+    if (!num::all(st.good)) inverse_retry(w_e, w_o, load, target, st);
+    return finish_inverse(w_e, w_o, st.n);
+  }
+
+  // The inverse solve in its stages, for batches that solve the retries of many packets'
+  // lanes together (batch.cpp): inverse() is inverse_first, inverse_retry where a lane is not
+  // good, then finish_inverse. A lane's result depends on its own inputs and stage only.
+  template <class V> struct InverseStart {
+    detail::NewtonResult<V> n;
+    V s0;                  // the lossless guess
+    num::mask_t<V> good;   // solved inside the schedule, or not converged at all
+  };
+  template <class V> InverseStart<V> inverse_first(const V& w_e, const V& w_o, Load load, const V& target) const {
     const UnitSpeeds<V> w = unit_speeds(circuit, w_e, w_o);
     // Lossless settings: ε_1/ε_2 = D_2ω_2/(D_1ω_1), mapped onto the schedule.
     const V s0 = schedule_of_ratio(V((D_2 * w.omega_2) / (D_1 * w.omega_1)));
-    const auto pressure_guess = [&](const V& s_guess) {
-      const V a = schedule_eps_1(s_guess, options.schedule_rounding) * D_1, b = schedule_eps_2(s_guess, options.schedule_rounding) * D_2;
-      return load == Load::engine_torque ? V(target / engine_torque_per_dp(circuit, a, b))
-                                         : V(target / output_torque_per_dp(circuit, a, b));
-    };
-    const auto residual = inverse_residual(w_e, w_o, load, target);
-    const auto solve_from = [&](const V& s_guess) { return newton_inverse(residual, s_guess, pressure_guess(s_guess)); };
-    // Where leakage rivals the ideal flows (near lockup, light loads) the lossless guess
-    // can sit on the wrong side, and Newton then finds a second solution outside the
-    // schedule (|s| > 2). Such lanes are solved again from other starts, and the first
-    // solution inside the schedule is kept.
-    const auto usable = [&](const detail::NewtonResult<V>& r) {
-      return num::mask_and(num::mask_and(r.converged, num::isfinite(r.x)),
-                           num::mask_and(num::isfinite(r.p), num::le(V(num::abs(r.x)), two)));
-    };
-    detail::NewtonResult<V> n = solve_from(s0);
+    detail::NewtonResult<V> n = solve_inverse_from_guess(w_e, w_o, load, target, s0);
     // Lanes that did not converge at all are left alone (typically a load beyond what the
     // losses allow at that speed): retrying them would cost every lane of the packet.
-    num::mask_t<V> good = num::mask_or(usable(n), num::mask_not(n.converged));
-    // First the guess mirrored to the other side of the schedule, then fixed points of it.
+    const num::mask_t<V> good = num::mask_or(usable(n), num::mask_not(n.converged));
+    return {n, s0, good};
+  }
+  // Where leakage rivals the ideal flows (near lockup, light loads) the lossless guess can sit
+  // on the wrong side, and Newton then finds a second solution outside the schedule (|s| > 2).
+  // Such lanes are solved again from other starts, and the first solution inside the schedule
+  // is kept: first the guess mirrored to the other side of the schedule, then fixed points.
+  template <class V> void inverse_retry(const V& w_e, const V& w_o, Load load, const V& target, InverseStart<V>& st) const {
+    detail::NewtonResult<V>& n = st.n;
+    num::mask_t<V>& good = st.good;
     for (int k = 0; k < 6 && !num::all(good); ++k) {
       static constexpr double alternatives[] = {0.0, 1.0, -1.0, 1.9, -1.9};
-      const V start = k == 0 ? V(-s0) : num::constant<V>(alternatives[k - 1]);
-      const detail::NewtonResult<V> r = solve_from(start);
+      const V start = k == 0 ? V(-st.s0) : num::constant<V>(alternatives[k - 1]);
+      const detail::NewtonResult<V> r = solve_inverse_from_guess(w_e, w_o, load, target, start);
       const num::mask_t<V> take = num::mask_and(num::mask_not(good), usable(r));
       n.x = num::select(take, r.x, n.x);
       n.p = num::select(take, r.p, n.p);
@@ -306,7 +312,11 @@ template <class Circuit, class B1, class B2, class P> struct SteadyStateKernel {
       n.converged = num::mask_or(n.converged, take);
       good = num::mask_or(good, take);
     }
-    return finish_inverse(w_e, w_o, n);
+  }
+  // The operating point of an inverse solve's Newton result (s, Δp); |s| > 2 is eps_range.
+  template <class V> OperatingPoint<V> finish_inverse(const V& w_e, const V& w_o, const detail::NewtonResult<V>& n) const {
+    return finish_inverse(w_e, w_o, n, schedule_eps_1(n.x, options.schedule_rounding),
+                          schedule_eps_2(n.x, options.schedule_rounding), static_cast<const CircuitState<V>*>(nullptr));
   }
 
  private:
@@ -328,10 +338,18 @@ template <class Circuit, class B1, class B2, class P> struct SteadyStateKernel {
     return detail::newton2(s, p, num::constant<V>(1.0), num::constant<V>(0.25), num::constant<V>(1e5), residual, options);
   }
 
-  // The operating point of an inverse solve's Newton result (s, Δp); |s| > 2 is eps_range.
-  template <class V> OperatingPoint<V> finish_inverse(const V& w_e, const V& w_o, const detail::NewtonResult<V>& n) const {
-    return finish_inverse(w_e, w_o, n, schedule_eps_1(n.x, options.schedule_rounding),
-                          schedule_eps_2(n.x, options.schedule_rounding), static_cast<const CircuitState<V>*>(nullptr));
+  // Newton from schedule parameter s_guess and the pressure its lossless settings carry.
+  template <class V>
+  detail::NewtonResult<V> solve_inverse_from_guess(const V& w_e, const V& w_o, Load load, const V& target, const V& s_guess) const {
+    const V a = schedule_eps_1(s_guess, options.schedule_rounding) * D_1, b = schedule_eps_2(s_guess, options.schedule_rounding) * D_2;
+    const V p_guess = load == Load::engine_torque ? V(target / engine_torque_per_dp(circuit, a, b))
+                                                  : V(target / output_torque_per_dp(circuit, a, b));
+    return newton_inverse(inverse_residual(w_e, w_o, load, target), s_guess, p_guess);
+  }
+  // Converged to finite numbers inside the schedule (|s| ≤ 2).
+  template <class V> static num::mask_t<V> usable(const detail::NewtonResult<V>& r) {
+    return num::mask_and(num::mask_and(r.converged, num::isfinite(r.x)),
+                         num::mask_and(num::isfinite(r.p), num::le(V(num::abs(r.x)), num::constant<V>(2.0))));
   }
   // With the settings, and the circuit state where the caller has it (else it is computed).
   template <class V>
