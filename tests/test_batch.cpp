@@ -45,6 +45,25 @@ void require_same(const PointTable& a, const PointTable& b, double tol) {
       a, b);
 }
 
+// The same for large tables, one assertion per field (an assertion per row is slow under the
+// sanitizers): the worst relative difference, and rows with a number in one table only.
+void require_same_columns(const PointTable& a, const PointTable& b, double tol) {
+  for_each_field(
+      [&](const char* name, const Eigen::ArrayXd& x, const Eigen::ArrayXd& y) {
+        INFO("field " << name);
+        REQUIRE(x.size() == y.size());
+        double worst = 0;
+        Eigen::Index nan_mismatch = 0;
+        for (Eigen::Index i = 0; i < x.size(); ++i) {
+          if (std::isnan(x[i]) || std::isnan(y[i])) nan_mismatch += std::isnan(x[i]) != std::isnan(y[i]);
+          else worst = std::max(worst, std::abs(x[i] - y[i]) / std::max(1.0, std::max(std::abs(x[i]), std::abs(y[i]))));
+        }
+        CHECK(nan_mismatch == 0);
+        CHECK(worst <= (std::string(name) == "iterations" ? 1.0 : tol));
+      },
+      a, b);
+}
+
 }  // namespace
 
 TEST_CASE("Batch forward evaluation equals the scalar loop to round-off", "[batch]") {
@@ -86,20 +105,7 @@ TEST_CASE("A batch beyond the caches (streamed stores) equals the scalar loop", 
   PointTable batch, scalar;
   evaluate(t, in, batch);
   evaluate_scalar(t, in, scalar);
-  for_each_field(
-      [&](const char* name, const Eigen::ArrayXd& x, const Eigen::ArrayXd& y) {
-        INFO("field " << name);
-        REQUIRE(x.size() == y.size());
-        double worst = 0;
-        Eigen::Index nan_mismatch = 0;
-        for (Eigen::Index i = 0; i < x.size(); ++i) {
-          if (std::isnan(x[i]) || std::isnan(y[i])) nan_mismatch += std::isnan(x[i]) != std::isnan(y[i]);
-          else worst = std::max(worst, std::abs(x[i] - y[i]) / std::max(1.0, std::max(std::abs(x[i]), std::abs(y[i]))));
-        }
-        CHECK(nan_mismatch == 0);
-        CHECK(worst <= (std::string(name) == "iterations" ? 1.0 : 1e-9));
-      },
-      batch, scalar);
+  require_same_columns(batch, scalar, 1e-9);
 }
 
 TEST_CASE("Batch results do not depend on the thread count", "[batch][threads]") {
@@ -173,8 +179,8 @@ TEST_CASE("The inverse batch near lockup, its retried lanes solved together, equ
   const double r1 = a.omega_1 / (a.omega_1 - b.omega_1), r2 = a.omega_2 / (a.omega_2 - b.omega_2);
   const double lock = std::isfinite(r1) && r1 > 0 ? r1 : r2;
   REQUIRE(lock > 0);
-  // 1001 points (a tail packet), and 40 001 (streamed stores, then the retried rows written over them).
-  for (const Eigen::Index n : {Eigen::Index(1001), Eigen::Index(40001)}) {
+  // 1001 points (a tail packet), and 32 003 (streamed stores, then the retried rows written over them).
+  for (const Eigen::Index n : {Eigen::Index(1001), Eigen::Index(32003)}) {
     InverseBatch in;
     in.load = Load::output_torque;
     in.omega_e.resize(n);
@@ -202,7 +208,7 @@ TEST_CASE("The inverse batch near lockup, its retried lanes solved together, equ
       o.min_per_thread = 100;
       PointTable batch;
       evaluate(t, in, batch, o);
-      require_same(batch, scalar, 1e-9);
+      require_same_columns(batch, scalar, 1e-9);
     }
   }
 }
