@@ -43,23 +43,10 @@ struct Inputs {
   InverseBatch inv;
 };
 
-// Output speed of a unit at rest (lockup) per engine speed: the kinematics are linear in ω_o.
-double lockup_ratio(const Transmission<double>& t) {
-  return std::visit(
-      [](const auto& c) {
-        const double w_e = 1.0;
-        const UnitSpeeds<double> a = unit_speeds(c, w_e, 0.0), b = unit_speeds(c, w_e, 1.0);
-        // The unit whose speed crosses zero at a positive output speed.
-        const double r1 = a.omega_1 / (a.omega_1 - b.omega_1), r2 = a.omega_2 / (a.omega_2 - b.omega_2);
-        return std::isfinite(r1) && r1 > 0 ? r1 : r2;
-      },
-      t.circuit);
-}
-
 // near_lockup: output speeds within ±5 % of lockup, where leakage rivals the ideal flows and
 // the inverse solve most often needs its other starts.
 Inputs make_inputs(bool oc, Eigen::Index n, unsigned seed, bool near_lockup = false) {
-  const double r_lock = near_lockup ? lockup_ratio(make(oc)) : 0.0;
+  const double r_lock = near_lockup ? std::visit([](const auto& c) { return lockup_ratio(c); }, make(oc).circuit) : 0.0;
   std::mt19937_64 g(seed);
   auto u = [&](double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(g); };
   Inputs in;

@@ -173,11 +173,7 @@ TEST_CASE("A batch of designs equals scalar solves of each design", "[batch][des
 TEST_CASE("The inverse batch near lockup, its retried lanes solved together, equals the scalar loop", "[batch]") {
   Rng r(610);
   const Transmission<double> t = random_transmission(r, true, LossKind::pourmovahed, true);
-  // The output speed at which unit 1 or 2 stands still (the kinematics are linear in ω_o).
-  const auto& c = std::get<OutputCoupled<double>>(t.circuit);
-  const UnitSpeeds<double> a = unit_speeds(c, 1.0, 0.0), b = unit_speeds(c, 1.0, 1.0);
-  const double r1 = a.omega_1 / (a.omega_1 - b.omega_1), r2 = a.omega_2 / (a.omega_2 - b.omega_2);
-  const double lock = std::isfinite(r1) && r1 > 0 ? r1 : r2;
+  const double lock = lockup_ratio(std::get<OutputCoupled<double>>(t.circuit));
   REQUIRE(lock > 0);
   // 1001 points (a tail packet), and 32 003 (streamed stores, then the retried rows written over them).
   for (const Eigen::Index n : {Eigen::Index(1001), Eigen::Index(32003)}) {

@@ -115,9 +115,6 @@ template <class K> OperatingPoint<Lanes> solve_lanes(const K& k, const ForwardVi
   return k.forward(load_lanes(in.omega_e, i, m), load_lanes(in.eps_1, i, m), load_lanes(in.eps_2, i, m), in.load,
                    load_lanes(in.target, i, m));
 }
-template <class K> OperatingPoint<Lanes> solve_lanes(const K& k, const InverseView& in, Index i, Index m) {
-  return k.inverse(load_lanes(in.omega_e, i, m), load_lanes(in.omega_o, i, m), in.load, load_lanes(in.target, i, m));
-}
 template <class K> OperatingPoint<double> solve_one(const K& k, const ForwardView& in, Index i) {
   return k.forward(in.omega_e[i], in.eps_1[i], in.eps_2[i], in.load, in.target[i]);
 }

@@ -117,20 +117,19 @@ class Scaled {
   bool interrupted = false;
 
  private:
-  // e's constraints reduced to rows_ (in place: rows_ is increasing).
+  // e's constraints reduced to rows_ (in place: rows_ is increasing): g, value and bound one
+  // entry per constraint, d_g n per constraint.
   void keep_rows(Evaluation& e) const {
-    const std::size_t n = std::size_t(this->n());
-    for (std::size_t k = 0; k < rows_.size(); ++k) {
-      const std::size_t j = std::size_t(rows_[k]);
-      e.g[k] = e.g[j];
-      if (k < e.value.size() && j < e.value.size()) e.value[k] = e.value[j];
-      if (k < e.bound.size() && j < e.bound.size()) e.bound[k] = e.bound[j];
-      if (!e.d_g.empty()) std::copy_n(e.d_g.begin() + std::ptrdiff_t(j * n), n, e.d_g.begin() + std::ptrdiff_t(k * n));
-    }
-    e.g.resize(rows_.size());
-    if (e.value.size() > rows_.size()) e.value.resize(rows_.size());
-    if (e.bound.size() > rows_.size()) e.bound.resize(rows_.size());
-    if (!e.d_g.empty()) e.d_g.resize(rows_.size() * n);
+    const auto keep = [&](std::vector<double>& a, std::size_t width) {
+      if (a.empty()) return;
+      for (std::size_t k = 0; k < rows_.size(); ++k)
+        std::copy_n(a.begin() + std::ptrdiff_t(std::size_t(rows_[k]) * width), width, a.begin() + std::ptrdiff_t(k * width));
+      a.resize(rows_.size() * width);
+    };
+    keep(e.g, 1);
+    keep(e.value, 1);
+    keep(e.bound, 1);
+    keep(e.d_g, std::size_t(n()));
   }
   const Evaluator& ev_;
   const FreeVariables& s_;
@@ -340,8 +339,7 @@ Attempt run_ipopt(Scaled& f, const std::vector<double>& z0, const SolverSpec& sp
   Ipopt::SmartPtr<DesignNlp> nlp = new DesignNlp(f, z0, hessian);
   Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
   auto o = app->Options();
-  o->SetIntegerValue("print_level", std::getenv("HMT_IPOPT_TIMING") ? 5 : 0);
-  if (std::getenv("HMT_IPOPT_TIMING")) o->SetStringValue("print_timing_statistics", "yes");
+  o->SetIntegerValue("print_level", 0);
   o->SetStringValue("sb", "yes");
   if (!hessian) o->SetStringValue("hessian_approximation", "limited-memory");
   // Monotone barrier from μ = 0.01 (Ipopt's default start is 0.1): the starts lie inside the

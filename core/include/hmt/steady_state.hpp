@@ -128,6 +128,13 @@ template <class V> struct NewtonResult {
   num::mask_t<V> converged;
 };
 
+// The Newton step J⁻¹r of two residuals with their derivatives in (x, p) (the Jacobian J;
+// its entries V, or doubles for Jets).
+template <class V> HMT_INLINE std::pair<V, V> newton_step(const num::Dual<V>& r1, const num::Dual<V>& r2) {
+  const auto det = r1.d0 * r2.d1 - r1.d1 * r2.d0;
+  return {V((r1.v * r2.d1 - r2.v * r1.d1) / det), V((r2.v * r1.d0 - r1.v * r2.d0) / det)};
+}
+
 // Newton's method on two unknowns (x, p); residual(Dual x, Dual p) -> pair of Duals.
 // x_scale, p_scale: absolute parts of the convergence test; x_step: largest step in x.
 template <class V, class R>
@@ -145,11 +152,9 @@ NewtonResult<V> newton2(V x, V p, const V& x_scale, const V& x_step, const V& p_
   // with the Jacobian J in doubles (Dual<Jet>'s derivative parts are its value parts, num.hpp).
   for (int it = 1; it <= o.max_iterations; ++it) {
     const std::pair<D, D> r = residual(D::variable(x, 0), D::variable(p, 1));
-    const D& r1 = r.first;
-    const D& r2 = r.second;
-    const auto det = r1.d0 * r2.d1 - r1.d1 * r2.d0;  // V, or double for Jets
-    const V dx = (r1.v * r2.d1 - r2.v * r1.d1) / det;
-    const V dq = (r2.v * r1.d0 - r1.v * r2.d0) / det;
+    const std::pair<V, V> step = newton_step(r.first, r.second);
+    const V& dx = step.first;
+    const V& dq = step.second;
     // Damped step: at most x_step in x and half of |p| (plus ten p_scale) in p, so that
     // Newton stays on the branch of the lossless guess instead of jumping to a mirror
     // solution (−ε, −Δp) or to one where leakage alone carries the flow.
@@ -250,17 +255,16 @@ template <class Circuit, class B1, class B2, class P> struct SteadyStateKernel {
     using D = num::Dual<V>;
     const D s = D::variable(s_guess, 0), p = D::variable(p_guess, 1);
     const D e_1 = schedule_eps_1(s, options.schedule_rounding), e_2 = schedule_eps_2(s, options.schedule_rounding);
-    const CircuitState<D> st =
-        circuit_state(circuit, loss_1, loss_2, D_1, D_2, D(w_e), D(w_o), e_1, e_2, p, options.sign_smoothing);
-    const D r1 = st.unit_1.Q - st.unit_2.Q;
-    const D r2 = load == Load::engine_torque ? D(st.M_e - target) : D(st.M_o - target);
-    const auto det = r1.d0 * r2.d1 - r1.d1 * r2.d0;
-    const V ds = (r1.v * r2.d1 - r2.v * r1.d1) / det;
-    const V dq = (r2.v * r1.d0 - r1.v * r2.d0) / det;
+    const CircuitState<D> st = inverse_state(w_e, w_o, e_1, e_2, p);
+    const std::pair<D, D> r = inverse_residual_of(st, load, target);
+    const std::pair<V, V> step = detail::newton_step(r.first, r.second);
+    const V& ds = step.first;
+    const V& dq = step.second;
+    // newton_inverse's convergence test
     const double tol = options.tolerance;
     const bool small = std::isfinite(num::to_double(ds)) && std::isfinite(num::to_double(dq)) &&
-                       std::abs(num::to_double(ds)) <= tol * (std::abs(num::to_double(s_guess)) + 1.0) &&
-                       std::abs(num::to_double(dq)) <= tol * (std::abs(num::to_double(p_guess)) + 1e5);
+                       std::abs(num::to_double(ds)) <= tol * (std::abs(num::to_double(s_guess)) + kInverseSScale) &&
+                       std::abs(num::to_double(dq)) <= tol * (std::abs(num::to_double(p_guess)) + kInversePScale);
     if (!small) return inverse_from(w_e, w_o, load, target, s_guess, p_guess);
     const auto lin = [&](const D& q) { return V(q.v - q.d0 * ds - q.d1 * dq); };
     const auto lin_unit = [&](const UnitState<D>& u) { return UnitState<V>{lin(u.Q), lin(u.M), lin(u.Q_loss), lin(u.M_loss)}; };
@@ -289,8 +293,9 @@ template <class Circuit, class B1, class B2, class P> struct SteadyStateKernel {
     // Lossless settings: ε_1/ε_2 = D_2ω_2/(D_1ω_1), mapped onto the schedule.
     const V s0 = schedule_of_ratio(V((D_2 * w.omega_2) / (D_1 * w.omega_1)));
     detail::NewtonResult<V> n = solve_inverse_from_guess(w_e, w_o, load, target, s0);
-    // Lanes that did not converge at all are left alone (typically a load beyond what the
-    // losses allow at that speed): retrying them would cost every lane of the packet.
+    // Lanes that did not converge at all are left alone: typically a load beyond what the
+    // losses allow at that speed (though just past lockup at high torque a far-branch solution
+    // can exist that none of the other starts reaches either).
     const num::mask_t<V> good = num::mask_or(usable(n), num::mask_not(n.converged));
     return {n, s0, good};
   }
@@ -320,22 +325,30 @@ template <class Circuit, class B1, class B2, class P> struct SteadyStateKernel {
   }
 
  private:
+  // The circuit state of an inverse point at settings (e_1, e_2) and Δp (D: a Dual).
+  template <class V, class D>
+  CircuitState<D> inverse_state(const V& w_e, const V& w_o, const D& e_1, const D& e_2, const D& p) const {
+    return circuit_state(circuit, loss_1, loss_2, D_1, D_2, D(w_e), D(w_o), e_1, e_2, p, options.sign_smoothing);
+  }
   // Residual of the inverse solve in (s, Δp): flow balance and the load (notes §3).
+  template <class D, class V> static std::pair<D, D> inverse_residual_of(const CircuitState<D>& st, Load load, const V& target) {
+    return {D(st.unit_1.Q - st.unit_2.Q), load == Load::engine_torque ? D(st.M_e - target) : D(st.M_o - target)};
+  }
   template <class V> auto inverse_residual(const V& w_e, const V& w_o, Load load, const V& target) const {
     using D = num::Dual<V>;
     return [=, this](const D& s, const D& p) HMT_INLINE_LAMBDA {
-      const CircuitState<D> st =
-          circuit_state(circuit, loss_1, loss_2, D_1, D_2, D(w_e), D(w_o), schedule_eps_1(s, options.schedule_rounding),
-                        schedule_eps_2(s, options.schedule_rounding), p, options.sign_smoothing);
-      const D r1 = st.unit_1.Q - st.unit_2.Q;
-      const D r2 = load == Load::engine_torque ? D(st.M_e - target) : D(st.M_o - target);
-      return std::pair<D, D>(r1, r2);
+      return inverse_residual_of(
+          inverse_state(w_e, w_o, schedule_eps_1(s, options.schedule_rounding), schedule_eps_2(s, options.schedule_rounding), p),
+          load, target);
     };
   }
 
-  // Newton on the inverse residual: s steps of at most 0.25, Δp converged to 1e5 Pa absolute.
+  // Newton on the inverse residual: s steps of at most 0.25, s converged to kInverseSScale and
+  // Δp to kInversePScale absolute (with the relative tolerance).
+  static constexpr double kInverseSScale = 1.0, kInverseSStep = 0.25, kInversePScale = 1e5;
   template <class V, class R> detail::NewtonResult<V> newton_inverse(const R& residual, const V& s, const V& p) const {
-    return detail::newton2(s, p, num::constant<V>(1.0), num::constant<V>(0.25), num::constant<V>(1e5), residual, options);
+    return detail::newton2(s, p, num::constant<V>(kInverseSScale), num::constant<V>(kInverseSStep),
+                           num::constant<V>(kInversePScale), residual, options);
   }
 
   // Newton from schedule parameter s_guess and the pressure its lossless settings carry.
