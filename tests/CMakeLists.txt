@@ -56,6 +56,8 @@ set_source_files_properties(main.cpp PROPERTIES SKIP_PRECOMPILE_HEADERS ON SKIP_
 set_source_files_properties(test_cli.cpp test_dependencies.cpp test_fitting.cpp PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
 set_target_properties(hmt_tests PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 6)
 catch_discover_tests(hmt_tests)
+# After the discovered tests: their costs, for the order CTest starts them in.
+set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${CMAKE_CURRENT_SOURCE_DIR}/ctest_costs.cmake)
 
 # The threaded tests alone (batch evaluation, thread pool, cancellation): what
 # scripts/tsan.sh builds and runs under ThreadSanitizer without the rest of the suite.

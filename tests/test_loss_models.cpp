@@ -96,3 +96,43 @@ TEST_CASE("Leakage runs from high to low pressure, friction opposes rotation", "
       CHECK((u2.M - 0.8 * kD107 * dp) * w < 0);
     }
 }
+
+TEST_CASE("A model bound at run time (AnyBound) gives the losses of the model bound by type", "[loss]") {
+  Polynomial<double> poly;
+  poly.order = 2;
+  poly.reference_displacement = kD107;
+  poly.flow.assign(std::size_t(polynomial_flow_terms(2)), 0.0);
+  poly.torque.assign(std::size_t(polynomial_terms(2)), 0.0);
+  for (std::size_t t = 0; t < poly.flow.size(); ++t) poly.flow[t] = 0.4 + 0.1 * double(t);
+  for (std::size_t t = 0; t < poly.torque.size(); ++t) poly.torque[t] = 1.5 - 0.05 * double(t);
+  const LossModel<double> models[] = {Lossless{},
+                                      ConstantEfficiency<double>{0.95, 0.9},
+                                      kPourmovahed107,
+                                      Schloesser<double>{4.26e-9, 1e-6, 23.5e3, 53.7e-3, 53.6},
+                                      McCandlishDorey<double>{4e-9, 0.02, 2e4, 0.05, 3.0},
+                                      poly};
+  const double D = 0.8 * kD107;
+  for (const LossModel<double>& m : models) {
+    for (const bool smoothed : {false, true}) {
+      INFO(model_name(m) << (smoothed ? ", smoothed" : ""));
+      AnyBound<double> any = bind_any(m, D, kPourmovahedFluid);
+      if (smoothed) smooth_bound(any, 0.02, 0.1, 1e3);
+      for (const double eps : {-0.7, 0.0, 0.3})
+        for (const double omega : {-150.0, 0.0, 210.0})
+          for (const double dp : {-2e7, 1e6, 3.5e7}) {
+            const LossMagnitudes<double> got = loss(any, eps, omega, dp, eps * omega * dp > 0);
+            const LossMagnitudes<double> want = std::visit(
+                [&](const auto& model) {
+                  auto b = bind(model, D, kPourmovahedFluid);
+                  if (smoothed) smooth_bound(b, 0.02, 0.1, 1e3);
+                  return loss(b, eps, omega, dp, eps * omega * dp > 0);
+                },
+                m);
+            CHECK(got.Q == want.Q);
+            CHECK(got.M == want.M);
+          }
+      // The branch must not fall through to zero losses: every lossy model loses something here.
+      if (model_name(m) != "lossless") CHECK(loss(any, 0.3, 210.0, 3.5e7, true).M > 0.0);
+    }
+  }
+}

@@ -33,9 +33,8 @@ template <class V> struct LossMagnitudes {
 };
 
 // ---- lossless ----
-// Bound as a physical model with every coefficient zero (below): one kernel type fewer for
-// every circuit and unit pairing, which is a third of the kernels every solving translation
-// unit instantiates; the losses are exactly zero either way.
+// Bound as a physical model with every coefficient zero (below): one bound kind fewer for
+// AnyBound to branch over; the losses are exactly zero either way.
 struct Lossless {
   static constexpr std::string_view name = "lossless";
 };
@@ -273,6 +272,36 @@ using LossModel = std::variant<Lossless, ConstantEfficiency<P>, Pourmovahed<P>, 
 // Name of the model held ("lossless", "constant", "pourmovahed", …).
 template <class P> std::string_view model_name(const LossModel<P>& m) {
   return std::visit([](const auto& x) { return x.name; }, m);
+}
+
+// A bound model of any kind, chosen at run time: one visit per loss() call. Where the loss
+// arithmetic dwarfs that branch (Jets, whose every operation carries the derivatives), one
+// kernel per circuit instead of one per pair of bound kinds saves most of a translation
+// unit's compile time; the numbers are those of the bound model it holds.
+template <class P> struct AnyBound {
+  std::variant<ConstantEfficiencyBound<P>, PhysicalBound<P>, PolynomialBound<P>> bound;
+};
+template <class P> AnyBound<P> bind_any(const LossModel<P>& m, const P& D, const Fluid<P>& f) {
+  return std::visit([&](const auto& x) { return AnyBound<P>{bind(x, D, f)}; }, m);
+}
+namespace detail {
+template <class P, class E, class V>
+[[gnu::noinline]] LossMagnitudes<V> polynomial_loss(const PolynomialBound<P>& b, const E& eps, const V& omega, const V& dp,
+                                                    const num::mask_t<V>& pumping) {
+  return loss(b, eps, omega, dp, pumping);
+}
+}  // namespace detail
+template <class P, class E, class V>
+HMT_INLINE LossMagnitudes<V> loss(const AnyBound<P>& b, const E& eps, const V& omega, const V& dp,
+                                  const num::mask_t<V>& pumping) {
+  // A branch, not std::visit's table of calls: the two short models' loss() inline here; the
+  // polynomial's, twenty terms long, is called (inlined, it slowed the others' scalar solves).
+  if (const auto* x = std::get_if<PhysicalBound<P>>(&b.bound)) return loss(*x, eps, omega, dp, pumping);
+  if (const auto* x = std::get_if<ConstantEfficiencyBound<P>>(&b.bound)) return loss(*x, eps, omega, dp, pumping);
+  return detail::polynomial_loss(std::get<PolynomialBound<P>>(b.bound), eps, omega, dp, pumping);
+}
+template <class P> void smooth_bound(AnyBound<P>& b, double w_eps, double w_omega, double w_dp) {
+  std::visit([&](auto& x) { smooth_bound(x, w_eps, w_omega, w_dp); }, b.bound);
 }
 
 

@@ -25,6 +25,8 @@
 #include <array>
 #include <cmath>
 #include <limits>
+#include <utility>
+#include <variant>
 
 #include "hmt/circuit.hpp"
 #include "hmt/engine.hpp"
@@ -315,21 +317,30 @@ template <class P> struct PowertrainSpec {
   void validate() const;  // throws OptionError / std::invalid_argument naming the field
 };
 
-// Calls f(powertrain) with the powertrain bound for this spec's circuit and loss models
-// (one dispatch per run, none per step), as with_kernel does for the steady solve.
+namespace detail {
+template <class C, class B1, class B2, class P, class F>
+decltype(auto) call_powertrain(const PowertrainSpec<P>& s, const C& circuit, B1 b1, B2 b2, F&& f) {
+  const Transmission<P>& t = s.transmission;
+  Powertrain<C, B1, B2, P> pt{circuit, std::move(b1), std::move(b2), t.unit_1.displacement, t.unit_2.displacement,
+                              s.engine, s.inertias, s.vehicle, s.loop, num::to_double(t.fluid.bulk_modulus),
+                              s.actuator_1, s.actuator_2, s.smoothing};
+  pt.reduce();
+  return f(pt);
+}
+}  // namespace detail
+
+// Calls f(powertrain) with the powertrain of this spec's circuit (one dispatch per run, none
+// per step), its loss models bound at run time (AnyBound) as with_kernel binds them for the
+// steady solve: f is instantiated once per circuit, not once per circuit and pair of bound
+// kinds (18), which had made the cycle translation units the slowest of the build.
 template <class P, class F> decltype(auto) with_powertrain(const PowertrainSpec<P>& s, F&& f) {
   const Transmission<P>& t = s.transmission;
   return std::visit(
-      [&](const auto& circuit, const auto& m1, const auto& m2) -> decltype(auto) {
-        auto b1 = bind(m1, t.unit_1.displacement, t.fluid);
-        auto b2 = bind(m2, t.unit_2.displacement, t.fluid);
-        using PT = Powertrain<std::decay_t<decltype(circuit)>, std::decay_t<decltype(b1)>, std::decay_t<decltype(b2)>, P>;
-        PT pt{circuit, b1, b2, t.unit_1.displacement, t.unit_2.displacement, s.engine, s.inertias, s.vehicle, s.loop,
-              num::to_double(t.fluid.bulk_modulus), s.actuator_1, s.actuator_2, s.smoothing};
-        pt.reduce();
-        return f(pt);
+      [&](const auto& circuit) -> decltype(auto) {
+        return detail::call_powertrain(s, circuit, bind_any(t.unit_1.loss_model, t.unit_1.displacement, t.fluid),
+                                       bind_any(t.unit_2.loss_model, t.unit_2.displacement, t.fluid), f);
       },
-      t.circuit, t.unit_1.loss_model, t.unit_2.loss_model);
+      t.circuit);
 }
 
 }  // namespace hmt

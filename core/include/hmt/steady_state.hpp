@@ -325,7 +325,14 @@ template <class Circuit, class B1, class B2, class P> struct SteadyStateKernel {
   }
 
  private:
-  // The circuit state of an inverse point at settings (e_1, e_2) and Δp (D: a Dual).
+  // The circuit state of an inverse point at settings (e_1, e_2) and Δp (D: a Dual). Inlined
+  // into the Newton loop for doubles and lanes (+20–35 % on the inverse solves, which GCC had
+  // left as calls); for Jets a call, as inlining it into each caller slowed the gradients.
+  template <class V, class D>
+    requires(std::is_floating_point_v<V> || num::is_lanes_v<V>)
+  HMT_INLINE CircuitState<D> inverse_state(const V& w_e, const V& w_o, const D& e_1, const D& e_2, const D& p) const {
+    return circuit_state(circuit, loss_1, loss_2, D_1, D_2, D(w_e), D(w_o), e_1, e_2, p, options.sign_smoothing);
+  }
   template <class V, class D>
   CircuitState<D> inverse_state(const V& w_e, const V& w_o, const D& e_1, const D& e_2, const D& p) const {
     return circuit_state(circuit, loss_1, loss_2, D_1, D_2, D(w_e), D(w_o), e_1, e_2, p, options.sign_smoothing);
@@ -466,22 +473,23 @@ template <class P> struct Transmission {
 
 // Calls f(kernel) with the kernel of a circuit and the two units' bound loss models (one
 // dispatch per call, none per point). Any circuit type with the functions of circuit.hpp.
+// The models are bound at run time (AnyBound): one kernel per circuit, not one per circuit
+// and pair of bound kinds (nine), at the cost of a predicted branch per loss evaluation —
+// measured no slower, batch and Jets alike (docs/benchmarks), and most of the compile time
+// of every solving translation unit.
 template <class Circuit, class P, class F>
 decltype(auto) with_circuit_kernel(const Circuit& circuit, const HydrostaticUnit<P>& unit_1, const HydrostaticUnit<P>& unit_2,
                                    const Fluid<P>& fluid, const Limits<P>& limits, const SolverOptions& o, F&& f) {
-  return std::visit(
-      [&](const auto& m1, const auto& m2) -> decltype(auto) {
-        auto b1 = bind(m1, unit_1.displacement, fluid);
-        auto b2 = bind(m2, unit_2.displacement, fluid);
-        if (o.schedule_rounding != 0.0 || o.sign_smoothing.omega != 0.0 || o.sign_smoothing.dp != 0.0) {
-          smooth_bound(b1, o.schedule_rounding, o.sign_smoothing.omega, o.sign_smoothing.dp);
-          smooth_bound(b2, o.schedule_rounding, o.sign_smoothing.omega, o.sign_smoothing.dp);
-        }
-        using K = SteadyStateKernel<Circuit, std::decay_t<decltype(b1)>, std::decay_t<decltype(b2)>, P>;
-        const K k{circuit, b1, b2, unit_1.displacement, unit_2.displacement, unit_1.max_speed, unit_2.max_speed, limits, o};
-        return f(k);
-      },
-      unit_1.loss_model, unit_2.loss_model);
+  AnyBound<P> b1 = bind_any(unit_1.loss_model, unit_1.displacement, fluid);
+  AnyBound<P> b2 = bind_any(unit_2.loss_model, unit_2.displacement, fluid);
+  if (o.schedule_rounding != 0.0 || o.sign_smoothing.omega != 0.0 || o.sign_smoothing.dp != 0.0) {
+    smooth_bound(b1, o.schedule_rounding, o.sign_smoothing.omega, o.sign_smoothing.dp);
+    smooth_bound(b2, o.schedule_rounding, o.sign_smoothing.omega, o.sign_smoothing.dp);
+  }
+  using K = SteadyStateKernel<Circuit, AnyBound<P>, AnyBound<P>, P>;
+  const K k{circuit, std::move(b1), std::move(b2), unit_1.displacement, unit_2.displacement, unit_1.max_speed,
+            unit_2.max_speed, limits, o};
+  return f(k);
 }
 
 // The same for a transmission's concrete circuit.
