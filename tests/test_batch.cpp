@@ -175,7 +175,7 @@ TEST_CASE("The inverse batch near lockup, its retried lanes solved together, equ
   const Transmission<double> t = random_transmission(r, true, LossKind::pourmovahed, true);
   const double lock = lockup_ratio(std::get<OutputCoupled<double>>(t.circuit));
   REQUIRE(lock > 0);
-  // 1001 points (a tail packet), and 32 003 (streamed stores, then the retried rows written over them).
+  // 1001 points (a tail packet), and 32 003 (streamed: packets with queued lanes staged until those are done).
   for (const Eigen::Index n : {Eigen::Index(1001), Eigen::Index(32003)}) {
     InverseBatch in;
     in.load = Load::output_torque;
@@ -187,15 +187,31 @@ TEST_CASE("The inverse batch near lockup, its retried lanes solved together, equ
       in.omega_o[i] = r.uniform(0.95, 1.05) * lock * in.omega_e[i];
       in.target[i] = r.uniform(100, 900);
     }
-    // Enough points need the other starts for the queue to fill several packets.
-    int retried = 0;
+    // Enough points need the other starts for the queue to fill several packets. A solve
+    // stopped after 3 iterations and resumed from the 4th ends bit for bit where the whole
+    // one does (the batch resumes its slow lanes so), with many points resumed.
+    int retried = 0, resumed = 0, differ = 0;
     with_kernel(t, SolverOptions{}, [&](const auto& k) {
-      for (Eigen::Index i = 0; i < n; ++i)
-        retried += !k.inverse_first(in.omega_e[i], in.omega_o[i], in.load, in.target[i]).good;
+      using K = std::decay_t<decltype(k)>;
+      for (Eigen::Index i = 0; i < n; ++i) {
+        const auto whole = k.inverse_first(in.omega_e[i], in.omega_o[i], in.load, in.target[i]);
+        retried += !whole.good;
+        auto parts = k.inverse_begin(in.omega_e[i], in.omega_o[i], in.load, in.target[i], 3);
+        if (K::pending(parts.n)) {
+          ++resumed;
+          k.inverse_resume(in.omega_e[i], in.omega_o[i], in.load, in.target[i], 4, parts);
+        }
+        K::judge_first(parts);
+        const auto same = [](double a, double b) { return a == b || (std::isnan(a) && std::isnan(b)); };
+        differ += !(same(parts.n.x, whole.n.x) && same(parts.n.p, whole.n.p) && parts.n.iterations == whole.n.iterations &&
+                    parts.n.converged == whole.n.converged && parts.good == whole.good);
+      }
       return 0;
     });
-    INFO(n << " points, " << retried << " retried");
+    INFO(n << " points, " << retried << " retried, " << resumed << " resumed after 3 iterations");
     CHECK(retried > 2 * kLanes);
+    CHECK(resumed > n / 4);
+    CHECK(differ == 0);
     PointTable scalar;
     evaluate_scalar(t, in, scalar);
     for (const int threads : {1, 2}) {

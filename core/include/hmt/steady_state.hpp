@@ -137,9 +137,12 @@ template <class V> HMT_INLINE std::pair<V, V> newton_step(const num::Dual<V>& r1
 
 // Newton's method on two unknowns (x, p); residual(Dual x, Dual p) -> pair of Duals.
 // x_scale, p_scale: absolute parts of the convergence test; x_step: largest step in x.
+// Iterations first..last (last 0: o.max_iterations). An iteration depends on (x, p) alone, so
+// a solve stopped after iteration k and resumed from its (x, p) with first = k + 1 ends
+// exactly where the uninterrupted one does (the batch resumes slow lanes packed together).
 template <class V, class R>
 NewtonResult<V> newton2(V x, V p, const V& x_scale, const V& x_step, const V& p_scale, const R& residual,
-                        const SolverOptions& o) {
+                        const SolverOptions& o, int first = 1, int last = 0) {
   using D = num::Dual<V>;
   const V zero = num::constant<V>(0.0), tol = num::constant<V>(o.tolerance);
   num::mask_t<V> conv = num::lt(num::constant<V>(1.0), zero);  // all false
@@ -150,7 +153,8 @@ NewtonResult<V> newton2(V x, V p, const V& x_scale, const V& x_step, const V& p_
   // implicit function's derivative there, up to the tolerance-sized step and the residual left.
   // So a Jet solve from the double solution (solve_inverse_from) costs one residual in Jets,
   // with the Jacobian J in doubles (Dual<Jet>'s derivative parts are its value parts, num.hpp).
-  for (int it = 1; it <= o.max_iterations; ++it) {
+  if (last <= 0) last = o.max_iterations;
+  for (int it = first; it <= last; ++it) {
     const std::pair<D, D> r = residual(D::variable(x, 0), D::variable(p, 1));
     const std::pair<V, V> step = newton_step(r.first, r.second);
     const V& dx = step.first;
@@ -289,15 +293,33 @@ template <class Circuit, class B1, class B2, class P> struct SteadyStateKernel {
     num::mask_t<V> good;   // solved inside the schedule, or not converged at all
   };
   template <class V> InverseStart<V> inverse_first(const V& w_e, const V& w_o, Load load, const V& target) const {
+    InverseStart<V> st = inverse_begin(w_e, w_o, load, target, options.max_iterations);
+    judge_first(st);
+    return st;
+  }
+  // inverse_first in parts: Newton from the lossless guess for iterations 1..last only; the
+  // lanes still iterating (pending()) are resumed by inverse_resume, from iteration last + 1.
+  // Then judge_first sets good. The batch resumes a packet's slow lanes, which would hold
+  // the packet for up to max_iterations, packed with other packets' (the lanes that do not
+  // converge near lockup: 1.5 % of the points, and one packet in nine).
+  template <class V> InverseStart<V> inverse_begin(const V& w_e, const V& w_o, Load load, const V& target, int last) const {
     const UnitSpeeds<V> w = unit_speeds(circuit, w_e, w_o);
     // Lossless settings: ε_1/ε_2 = D_2ω_2/(D_1ω_1), mapped onto the schedule.
     const V s0 = schedule_of_ratio(V((D_2 * w.omega_2) / (D_1 * w.omega_1)));
-    detail::NewtonResult<V> n = solve_inverse_from_guess(w_e, w_o, load, target, s0);
+    const num::mask_t<V> none = num::lt(num::constant<V>(1.0), num::constant<V>(0.0));
+    return {solve_inverse_from_guess(w_e, w_o, load, target, s0, last), s0, none};
+  }
+  template <class V> static num::mask_t<V> pending(const detail::NewtonResult<V>& n) {
+    return num::mask_and(num::mask_not(n.converged), num::mask_and(num::isfinite(n.x), num::isfinite(n.p)));
+  }
+  template <class V> void inverse_resume(const V& w_e, const V& w_o, Load load, const V& target, int first, InverseStart<V>& st) const {
+    st.n = newton_inverse(inverse_residual(w_e, w_o, load, target), st.n.x, st.n.p, first);
+  }
+  template <class V> static void judge_first(InverseStart<V>& st) {
     // Lanes that did not converge at all are left alone: typically a load beyond what the
     // losses allow at that speed (though just past lockup at high torque a far-branch solution
     // can exist that none of the other starts reaches either).
-    const num::mask_t<V> good = num::mask_or(usable(n), num::mask_not(n.converged));
-    return {n, s0, good};
+    st.good = num::mask_or(usable(st.n), num::mask_not(st.n.converged));
   }
   // Where leakage rivals the ideal flows (near lockup, light loads) the lossless guess can sit
   // on the wrong side, and Newton then finds a second solution outside the schedule (|s| > 2).
@@ -353,18 +375,20 @@ template <class Circuit, class B1, class B2, class P> struct SteadyStateKernel {
   // Newton on the inverse residual: s steps of at most 0.25, s converged to kInverseSScale and
   // Δp to kInversePScale absolute (with the relative tolerance).
   static constexpr double kInverseSScale = 1.0, kInverseSStep = 0.25, kInversePScale = 1e5;
-  template <class V, class R> detail::NewtonResult<V> newton_inverse(const R& residual, const V& s, const V& p) const {
+  template <class V, class R>
+  detail::NewtonResult<V> newton_inverse(const R& residual, const V& s, const V& p, int first = 1, int last = 0) const {
     return detail::newton2(s, p, num::constant<V>(kInverseSScale), num::constant<V>(kInverseSStep),
-                           num::constant<V>(kInversePScale), residual, options);
+                           num::constant<V>(kInversePScale), residual, options, first, last);
   }
 
   // Newton from schedule parameter s_guess and the pressure its lossless settings carry.
   template <class V>
-  detail::NewtonResult<V> solve_inverse_from_guess(const V& w_e, const V& w_o, Load load, const V& target, const V& s_guess) const {
+  detail::NewtonResult<V> solve_inverse_from_guess(const V& w_e, const V& w_o, Load load, const V& target, const V& s_guess,
+                                                   int last = 0) const {
     const V a = schedule_eps_1(s_guess, options.schedule_rounding) * D_1, b = schedule_eps_2(s_guess, options.schedule_rounding) * D_2;
     const V p_guess = load == Load::engine_torque ? V(target / engine_torque_per_dp(circuit, a, b))
                                                   : V(target / output_torque_per_dp(circuit, a, b));
-    return newton_inverse(inverse_residual(w_e, w_o, load, target), s_guess, p_guess);
+    return newton_inverse(inverse_residual(w_e, w_o, load, target), s_guess, p_guess, 1, last);
   }
   // Converged to finite numbers inside the schedule (|s| ≤ 2).
   template <class V> static num::mask_t<V> usable(const detail::NewtonResult<V>& r) {
