@@ -1164,6 +1164,7 @@ ToothResult optimise_teeth(const DesignProblem& p, const SolverSpec& spec, int c
     q.space.free.erase(std::remove(q.space.free.begin(), q.space.free.end(), kPlanetaryRatio), q.space.free.end());
     return q;
   };
+  const auto stops = [](RunStatus st) { return st == RunStatus::evaluation_error || st == RunStatus::interrupted; };
   const auto solve_pair = [&](std::size_t i) {
     const DesignProblem q = problem_of(i);
     const DutyEvaluator ev(q, q.objective);
@@ -1176,15 +1177,32 @@ ToothResult optimise_teeth(const DesignProblem& p, const SolverSpec& spec, int c
     } else {
       SolverSpec s2 = spec;
       s2.share = {};
-      if (relaxed.eval.solved) s2.start = warm;
-      r = optimise(ev, q.space, s2);
+      if (relaxed.eval.solved) {
+        // The relaxation's starts searched globally; a pair's problem is the relaxed one with
+        // R/S moved to a nearby ratio, so its optimum is where the relaxed optimum leads
+        // (continuation). The problem's other starts run only where that start does not
+        // succeed (the teeth problems' time: 28 Ipopt runs → 10).
+        s2.start = warm;
+        s2.starts = 1;
+        r = optimise(ev, q.space, s2);
+        if (!r.is_success() && spec.starts > 1 && !stops(r.status)) {
+          s2.starts = spec.starts;
+          const RunResult warm_run = r;
+          r = optimise(ev, q.space, s2);
+          r.evaluations += warm_run.evaluations;
+          r.gradient_evaluations += warm_run.gradient_evaluations;
+          r.iterations += warm_run.iterations;
+          r.wall_s += warm_run.wall_s;
+        }
+      } else {
+        r = optimise(ev, q.space, s2);
+      }
     }
     if (spec.progress)
       spec.progress(fmt::format("teeth {}/{}: {}", pick[i].first, pick[i].second,
                                 r.is_success() ? fmt::format("{:.6g}", r.eval.objective) : to_string(r.status)));
     return r;
   };
-  const auto stops = [](RunStatus st) { return st == RunStatus::evaluation_error || st == RunStatus::interrupted; };
   // This process's share of the pairs (all of them in one process), its runs kept whole.
   std::vector<std::optional<RunResult>> runs(pick.size());
   const bool shared = spec.share.shared();
