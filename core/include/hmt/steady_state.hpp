@@ -164,9 +164,13 @@ NewtonResult<V> newton2(V x, V p, const V& x_scale, const V& x_step, const V& p_
     // solution (−ε, −Δp) or to one where leakage alone carries the flow.
     const V one = num::constant<V>(1.0);
     const V p_step = V(0.5 * num::abs(p) + 10.0 * p_scale);
+    // (The divisions only where a lane is damped: once Newton closes in, none is, and two
+    // vector divisions an iteration were a tenth of the forward solve's time.)
     const V adx = num::abs(dx), adq = num::abs(dq);
-    const V lam = num::min(num::select(num::gt(adx, x_step), V(x_step / adx), one),
-                           num::select(num::gt(adq, p_step), V(p_step / adq), one));
+    const num::mask_t<V> damp_x = num::gt(adx, x_step), damp_p = num::gt(adq, p_step);
+    V lam = one;
+    if (num::any(damp_x)) lam = num::select(damp_x, V(x_step / adx), one);
+    if (num::any(damp_p)) lam = num::min(lam, num::select(damp_p, V(p_step / adq), one));
     // Lanes that are done keep their values: each lane then ends where the scalar loop for
     // it stops, bit for bit, whatever its neighbours need (batch = scalar, and a lane's result
     // does not depend on which points share its packet).
