@@ -13,6 +13,22 @@ template OperatingPoint<double> solve_inverse_from<double>(const Transmission<do
 template void solve_inverse_points<double>(const Transmission<double>&, std::size_t, const double*, const double*, Load,
                                            const double*, OperatingPoint<double>*, const SolverOptions&);
 
+bool solve_inverse_guesses(const Transmission<double>& t, std::size_t n, const double* omega_e, const double* omega_o,
+                           Load load, const double* target, double* s, double* dp, const SolverOptions& o) {
+  o.validate();
+  return with_kernel(t, o, [&](const auto& k) {
+    bool all = true;
+    for (std::size_t j = 0; j < n; ++j) {
+      auto st = k.inverse_first(omega_e[j], omega_o[j], load, target[j]);
+      if (!st.good) k.inverse_retry(omega_e[j], omega_o[j], load, target[j], st);
+      s[j] = st.n.x;
+      dp[j] = st.n.p;
+      all = all && st.n.converged && std::isfinite(st.n.x) && std::isfinite(st.n.p);
+    }
+    return all;
+  });
+}
+
 void SolverOptions::validate() const {
   require_option(max_iterations >= 1 && max_iterations <= 1000, "SolverOptions.max_iterations", max_iterations,
                  "must be 1 to 1000");

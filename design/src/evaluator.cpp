@@ -93,7 +93,7 @@ std::vector<int> Evaluator::distinct_constraints() const {
 }
 
 template <class T>
-void DutyEvaluator::solve(const Transmission<T>& t, const T& i_fr, const OperatingPoint<double>* from, std::size_t b,
+void DutyEvaluator::solve(const Transmission<T>& t, const T& i_fr, const double* s_from, const double* dp_from, std::size_t b,
                           std::size_t e, OperatingPoint<T>* out) const {
   const T radius(p_.wheel_radius);
   const std::size_t np = e - b;
@@ -107,8 +107,8 @@ void DutyEvaluator::solve(const Transmission<T>& t, const T& i_fr, const Operati
   if constexpr (std::is_same_v<T, Jet>) {
     std::array<T, chunk<T>> s0, p0;
     for (std::size_t j = 0; j < np; ++j) {
-      s0[j] = T(from[b + j].s);
-      p0[j] = T(from[b + j].dp);
+      s0[j] = T(s_from[b + j]);
+      p0[j] = T(dp_from[b + j]);
     }
     solve_inverse_from_points<T>(t, np, w_e.data(), w_o.data(), Load::output_torque, M_o.data(), s0.data(), p0.data(), out,
                                  options_);
@@ -117,13 +117,28 @@ void DutyEvaluator::solve(const Transmission<T>& t, const T& i_fr, const Operati
   }
 }
 
-template <class T>
-std::vector<OperatingPoint<T>> DutyEvaluator::solve_unique(const std::array<T, kParameters>& v,
-                                                           const OperatingPoint<double>* from) const {
+template <class T> std::vector<OperatingPoint<T>> DutyEvaluator::solve_unique(const std::array<T, kParameters>& v) const {
   const Transmission<T> t = make_transmission<T>(p_.space, p_.base, v);
   std::vector<OperatingPoint<T>> ops(unique_.size());
-  for (std::size_t b = 0; b < ops.size(); b += chunk<T>) solve<T>(t, v[5], from, b, std::min(ops.size(), b + chunk<T>), ops.data() + b);
+  for (std::size_t b = 0; b < ops.size(); b += chunk<T>)
+    solve<T>(t, v[5], nullptr, nullptr, b, std::min(ops.size(), b + chunk<T>), ops.data() + b);
   return ops;
+}
+
+bool DutyEvaluator::guesses(const std::array<double, kParameters>& v, std::vector<double>& s, std::vector<double>& dp) const {
+  const std::size_t nu = unique_.size();
+  const double i_fr = v[5], radius = p_.wheel_radius;
+  std::vector<double> w_e(nu), w_o(nu), M_o(nu);
+  for (std::size_t j = 0; j < nu; ++j) {
+    const DutyPoint& d = all_[unique_[j]];
+    w_e[j] = d.omega_e;
+    w_o[j] = d.v * i_fr / radius;  // as solve<double> forms them
+    M_o[j] = d.F * radius / i_fr;
+  }
+  s.resize(nu);
+  dp.resize(nu);
+  return solve_inverse_guesses(make_transmission<double>(p_.space, p_.base, v), nu, w_e.data(), w_o.data(),
+                               Load::output_torque, M_o.data(), s.data(), dp.data(), options_);
 }
 
 namespace {
@@ -146,24 +161,23 @@ template <class T> void DutyEvaluator::run(const T* x, Evaluation* out, int m) c
   const std::size_t nu = unique_.size();
   std::vector<PointFigures<T>> figures(nu);
   {
-    std::vector<OperatingPoint<double>> od;
+    std::vector<double> s_from, dp_from;
     if constexpr (std::is_same_v<T, Jet>) {
       // Each point solved in double first, then Newton in Jets from that solution (one step:
-      // the derivatives of the implicit solution at a fraction of the cost).
+      // the derivatives of the implicit solution at a fraction of the cost). A point whose
+      // Newton converges but whose figures are not finite is unsolved in the Jet finish.
       std::array<double, kParameters> vd{};
       for (int k = 0; k < kParameters; ++k) vd[k] = v[k].a;
-      od = solve_unique<double>(vd, nullptr);
-      for (const OperatingPoint<double>& o : od)
-        if (int(o.status) & status::unsolved) {
-          out[0] = Evaluation{};
-          return;
-        }
+      if (!guesses(vd, s_from, dp_from)) {
+        out[0] = Evaluation{};
+        return;
+      }
     }
     const Transmission<T> t = make_transmission<T>(s, p_.base, v);
     std::array<OperatingPoint<T>, chunk<T>> part;
     for (std::size_t b = 0; b < nu; b += chunk<T>) {
       const std::size_t e = std::min(nu, b + chunk<T>);
-      solve<T>(t, i_fr, od.data(), b, e, part.data());
+      solve<T>(t, i_fr, s_from.data(), dp_from.data(), b, e, part.data());
       for (std::size_t j = b; j < e; ++j) {
         const OperatingPoint<T>& o = part[j - b];
         figures[j] = {o.P_loss, o.dp, o.omega_1, o.omega_2, o.s, o.P_in, o.status};
@@ -279,7 +293,7 @@ std::vector<Evaluation> DutyEvaluator::evaluate_batch(const double* x, int count
 }
 
 std::vector<OperatingPoint<double>> DutyEvaluator::points(const double* x) const {
-  const std::vector<OperatingPoint<double>> u = solve_unique<double>(p_.space.values(x), nullptr);
+  const std::vector<OperatingPoint<double>> u = solve_unique<double>(p_.space.values(x));
   std::vector<OperatingPoint<double>> ops(all_.size());
   for (std::size_t j = 0; j < ops.size(); ++j) ops[j] = u[rep_[j]];
   return ops;

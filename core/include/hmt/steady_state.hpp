@@ -581,9 +581,16 @@ void solve_inverse_from_points(const Transmission<T>& t, std::size_t n, const T*
   });
 }
 
+// The converged (s, Δp) of inverse solves at n points, as solve_inverse_points finds them,
+// without the operating points: a design gradient's double pre-solve, whose one Newton step
+// in Jets computes those (the finish was a tenth of a value evaluation). False where a point
+// did not converge to finite numbers (it would be unsolved); s and dp are then unusable.
+bool solve_inverse_guesses(const Transmission<double>& t, std::size_t n, const double* omega_e, const double* omega_o,
+                           Load load, const double* target, double* s, double* dp, const SolverOptions& o = {});
+
 // The double solves are compiled once, in the core library (core/src/steady_state.cpp), and
-// the inverse in lanes of designs (core/src/steady_state_lanes.cpp): each instantiates a
-// kernel for every circuit and pair of loss models, which callers need not repeat.
+// the inverse in lanes of designs (core/src/steady_state_lanes.cpp), which callers need not
+// instantiate again.
 extern template OperatingPoint<double> solve_forward<double>(const Transmission<double>&, const double&, const double&,
                                                              const double&, Load, const double&, const SolverOptions&);
 extern template OperatingPoint<double> solve_inverse<double>(const Transmission<double>&, const double&, const double&, Load,

@@ -148,14 +148,15 @@ class DutyEvaluator final : public Evaluator {
   template <class T> void run(const T* x, Evaluation* out, int m) const;
   // Distinct points unique_[b, e) (at most chunk<T>) of transmission t with final drive
   // i_fr, solved inverse with one kernel binding into out; Jets start from the double
-  // solutions from[b, e) (one Newton step each).
+  // solutions (s_from, dp_from)[b, e) (one Newton step each).
   template <class T> static constexpr std::size_t chunk = std::max<std::size_t>(8, 16384 / sizeof(OperatingPoint<T>));
   template <class T>
-  void solve(const Transmission<T>& t, const T& i_fr, const OperatingPoint<double>* from, std::size_t b, std::size_t e,
-             OperatingPoint<T>* out) const;
+  void solve(const Transmission<T>& t, const T& i_fr, const double* s_from, const double* dp_from, std::size_t b,
+             std::size_t e, OperatingPoint<T>* out) const;
   // The distinct points (unique_) of the design with parameter values v.
-  template <class T>
-  std::vector<OperatingPoint<T>> solve_unique(const std::array<T, kParameters>& v, const OperatingPoint<double>* from) const;
+  template <class T> std::vector<OperatingPoint<T>> solve_unique(const std::array<T, kParameters>& v) const;
+  // Their double solutions' (s, Δp) at parameter values v; false where one is unsolved.
+  bool guesses(const std::array<double, kParameters>& v, std::vector<double>& s, std::vector<double>& dp) const;
   const DesignProblem& p_;
   Objective objective_;
   std::optional<double> max_size_;
