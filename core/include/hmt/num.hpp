@@ -45,12 +45,11 @@ struct Lanes {
   HMT_INLINE Lanes() : v{} {}
   HMT_INLINE Lanes(raw x) : v(x) {}
   HMT_INLINE explicit Lanes(double c) : v(raw{} + c) {}
-  HMT_INLINE static Lanes load(const double* p) {
-    Lanes r;
-    __builtin_memcpy(&r.v, p, sizeof r.v);
-    return r;
-  }
-  HMT_INLINE void store(double* p) const { __builtin_memcpy(p, &v, sizeof v); }
+  // Unaligned whole-vector moves (a memcpy of the 64 bytes became two 32-byte moves under
+  // GCC's preferred vector width, and a table store a fifth of the forward batch's time).
+  using unaligned = double __attribute__((vector_size(8 * kLanes), aligned(8), may_alias));
+  HMT_INLINE static Lanes load(const double* p) { return Lanes(raw(*reinterpret_cast<const unaligned*>(p))); }
+  HMT_INLINE void store(double* p) const { *reinterpret_cast<unaligned*>(p) = v; }
   HMT_INLINE double operator[](int k) const { return v[k]; }
   HMT_INLINE void set(int k, double x) { v[k] = x; }
 };
