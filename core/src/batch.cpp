@@ -146,10 +146,10 @@ constexpr int kStagedPackets = 16;    // about 40 kB of OperatingPoint<Lanes>
 template <class K> void solve_range(const K& k, const InverseView& in, PointTable& out, Index b, Index e, bool streamed) {
   using Start = typename K::template InverseStart<Lanes>;
   struct Pending {
-    Index i;       // the point's row
-    int slot, l;   // its staged packet and lane
-    double x, p, iterations, s0;
-    bool converged;
+    Index i = 0;       // the point's row
+    int slot = 0, l = 0;  // its staged packet and lane
+    double x = 0, p = 0, iterations = 0, s0 = 0;
+    bool converged = false;
   };
   struct Queue {
     std::array<Pending, kLanes> q;
@@ -184,8 +184,14 @@ template <class K> void solve_range(const K& k, const InverseView& in, PointTabl
         for_each_field([&](const char*, Eigen::ArrayXd& col, const Lanes& v) { col[x.i] = v[l]; }, out, op);
     }
   };
-  const auto pending_of = [](const Pending& at, const Start& st, int l) {
-    return Pending{at.i, at.slot, at.l, st.n.x[l], st.n.p[l], st.n.iterations[l], st.s0[l], st.n.converged.m[l] != 0};
+  // Point x (row, staged packet and lane) with its solver state from lane l of st.
+  const auto pending_of = [](Pending x, const Start& st, int l) {
+    x.x = st.n.x[l];
+    x.p = st.n.p[l];
+    x.iterations = st.n.iterations[l];
+    x.s0 = st.s0[l];
+    x.converged = st.n.converged.m[l] != 0;
+    return x;
   };
   const auto retry = [&] {
     Lanes w_e, w_o, target;
@@ -245,7 +251,7 @@ template <class K> void solve_range(const K& k, const InverseView& in, PointTabl
     }
     const int slot = streamed ? staged++ : 0;
     for (int l = 0; l < int(m); ++l) {
-      const Pending at{i + l, slot, l, 0, 0, 0, 0, false};
+      const Pending at{.i = i + l, .slot = slot, .l = l};
       if (slow_lanes.m[l]) {
         slow.q[std::size_t(slow.n++)] = pending_of(at, st, l);
         if (slow.n == kLanes) resume();

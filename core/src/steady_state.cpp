@@ -19,11 +19,10 @@ bool solve_inverse_guesses(const Transmission<double>& t, std::size_t n, const d
   return with_kernel(t, o, [&](const auto& k) {
     bool all = true;
     for (std::size_t j = 0; j < n; ++j) {
-      auto st = k.inverse_first(omega_e[j], omega_o[j], load, target[j]);
-      if (!st.good) k.inverse_retry(omega_e[j], omega_o[j], load, target[j], st);
-      s[j] = st.n.x;
-      dp[j] = st.n.p;
-      all = all && st.n.converged && std::isfinite(st.n.x) && std::isfinite(st.n.p);
+      const detail::NewtonResult<double> r = k.inverse_solution(omega_e[j], omega_o[j], load, target[j]);
+      s[j] = r.x;
+      dp[j] = r.p;
+      all = all && r.converged && std::isfinite(r.x) && std::isfinite(r.p);
     }
     return all;
   });

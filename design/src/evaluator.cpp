@@ -93,17 +93,22 @@ std::vector<int> Evaluator::distinct_constraints() const {
 }
 
 template <class T>
-void DutyEvaluator::solve(const Transmission<T>& t, const T& i_fr, const double* s_from, const double* dp_from, std::size_t b,
-                          std::size_t e, OperatingPoint<T>* out) const {
+void DutyEvaluator::duty_inputs(const T& i_fr, std::size_t b, std::size_t e, T* w_e, T* w_o, T* M_o) const {
   const T radius(p_.wheel_radius);
-  const std::size_t np = e - b;
-  std::array<T, chunk<T>> w_e, w_o, M_o;
-  for (std::size_t j = 0; j < np; ++j) {
+  for (std::size_t j = 0; j < e - b; ++j) {
     const DutyPoint& d = all_[unique_[b + j]];
     w_e[j] = T(d.omega_e);
     w_o[j] = T(d.v) * i_fr / radius;
     M_o[j] = T(d.F) * radius / i_fr;
   }
+}
+
+template <class T>
+void DutyEvaluator::solve(const Transmission<T>& t, const T& i_fr, const double* s_from, const double* dp_from, std::size_t b,
+                          std::size_t e, OperatingPoint<T>* out) const {
+  const std::size_t np = e - b;
+  std::array<T, chunk<T>> w_e, w_o, M_o;
+  duty_inputs<T>(i_fr, b, e, w_e.data(), w_o.data(), M_o.data());
   if constexpr (std::is_same_v<T, Jet>) {
     std::array<T, chunk<T>> s0, p0;
     for (std::size_t j = 0; j < np; ++j) {
@@ -127,14 +132,8 @@ template <class T> std::vector<OperatingPoint<T>> DutyEvaluator::solve_unique(co
 
 bool DutyEvaluator::guesses(const std::array<double, kParameters>& v, std::vector<double>& s, std::vector<double>& dp) const {
   const std::size_t nu = unique_.size();
-  const double i_fr = v[5], radius = p_.wheel_radius;
   std::vector<double> w_e(nu), w_o(nu), M_o(nu);
-  for (std::size_t j = 0; j < nu; ++j) {
-    const DutyPoint& d = all_[unique_[j]];
-    w_e[j] = d.omega_e;
-    w_o[j] = d.v * i_fr / radius;  // as solve<double> forms them
-    M_o[j] = d.F * radius / i_fr;
-  }
+  duty_inputs<double>(v[5], 0, nu, w_e.data(), w_o.data(), M_o.data());
   s.resize(nu);
   dp.resize(nu);
   return solve_inverse_guesses(make_transmission<double>(p_.space, p_.base, v), nu, w_e.data(), w_o.data(),

@@ -1180,12 +1180,13 @@ ToothResult optimise_teeth(const DesignProblem& p, const SolverSpec& spec, int c
       if (relaxed.eval.solved) {
         // The relaxation's starts searched globally; a pair's problem is the relaxed one with
         // R/S moved to a nearby ratio, so its optimum is where the relaxed optimum leads
-        // (continuation). The problem's other starts run only where that start does not
-        // succeed (the teeth problems' time: 28 Ipopt runs → 10).
+        // (continuation). The problem's own starts run only where that start does not succeed
+        // (the teeth problems' time: 28 Ipopt runs → 10).
         s2.start = warm;
         s2.starts = 1;
         r = optimise(ev, q.space, s2);
         if (!r.is_success() && spec.starts > 1 && !stops(r.status)) {
+          s2.start.clear();
           s2.starts = spec.starts;
           const RunResult warm_run = r;
           r = optimise(ev, q.space, s2);

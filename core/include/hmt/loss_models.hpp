@@ -274,10 +274,10 @@ template <class P> std::string_view model_name(const LossModel<P>& m) {
   return std::visit([](const auto& x) { return x.name; }, m);
 }
 
-// A bound model of any kind, chosen at run time: one visit per loss() call. Where the loss
-// arithmetic dwarfs that branch (Jets, whose every operation carries the derivatives), one
-// kernel per circuit instead of one per pair of bound kinds saves most of a translation
-// unit's compile time; the numbers are those of the bound model it holds.
+// A bound model of any kind, chosen at run time: a predicted branch per loss() call, and the
+// kernels and powertrains that hold two of them are one per circuit instead of one per
+// circuit and pair of bound kinds (with_kernel, with_powertrain: measured no slower, and most
+// of the build's compile time saved). The numbers are those of the bound model it holds.
 template <class P> struct AnyBound {
   std::variant<ConstantEfficiencyBound<P>, PhysicalBound<P>, PolynomialBound<P>> bound;
 };

@@ -283,9 +283,13 @@ template <class Circuit, class B1, class B2, class P> struct SteadyStateKernel {
   }
 
   template <class V> OperatingPoint<V> inverse(const V& w_e, const V& w_o, Load load, const V& target) const {
+    return finish_inverse(w_e, w_o, inverse_solution(w_e, w_o, load, target));
+  }
+  // inverse()'s Newton result (s, Δp), without the operating point.
+  template <class V> detail::NewtonResult<V> inverse_solution(const V& w_e, const V& w_o, Load load, const V& target) const {
     InverseStart<V> st = inverse_first(w_e, w_o, load, target);
     if (!num::all(st.good)) inverse_retry(w_e, w_o, load, target, st);
-    return finish_inverse(w_e, w_o, st.n);
+    return st.n;
   }
 
   // The inverse solve in its stages, for batches that solve the retries of many packets'

@@ -155,6 +155,9 @@ class DutyEvaluator final : public Evaluator {
              std::size_t e, OperatingPoint<T>* out) const;
   // The distinct points (unique_) of the design with parameter values v.
   template <class T> std::vector<OperatingPoint<T>> solve_unique(const std::array<T, kParameters>& v) const;
+  // The engine speed, output speed and output torque of distinct points unique_[b, e) with
+  // final drive i_fr.
+  template <class T> void duty_inputs(const T& i_fr, std::size_t b, std::size_t e, T* w_e, T* w_o, T* M_o) const;
   // Their double solutions' (s, Δp) at parameter values v; false where one is unsolved.
   bool guesses(const std::array<double, kParameters>& v, std::vector<double>& s, std::vector<double>& dp) const;
   const DesignProblem& p_;
