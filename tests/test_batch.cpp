@@ -170,10 +170,11 @@ TEST_CASE("A batch of designs equals scalar solves of each design", "[batch][des
   require_same(out, ref, 1e-9);
 }
 
-TEST_CASE("The inverse batch near lockup, its retried lanes solved together, equals the scalar loop", "[batch]") {
+TEST_CASE("The inverse batch near lockup, its slow lanes resumed together, equals the scalar loop", "[batch]") {
   Rng r(610);
   const Transmission<double> t = random_transmission(r, true, LossKind::pourmovahed, true);
-  const double lock = lockup_ratio(std::get<OutputCoupled<double>>(t.circuit));
+  const OutputCoupled<double>& oc = std::get<OutputCoupled<double>>(t.circuit);
+  const double lock = lockup_ratio(oc);
   REQUIRE(lock > 0);
   // 1001 points (a tail packet), and 32 003 (streamed: packets with queued lanes staged until those are done).
   for (const Eigen::Index n : {Eigen::Index(1001), Eigen::Index(32003)}) {
@@ -187,31 +188,43 @@ TEST_CASE("The inverse batch near lockup, its retried lanes solved together, equ
       in.omega_o[i] = r.uniform(0.95, 1.05) * lock * in.omega_e[i];
       in.target[i] = r.uniform(100, 900);
     }
-    // Enough points need the other starts for the queue to fill several packets. A solve
-    // stopped after 3 iterations and resumed from the 4th ends bit for bit where the whole
-    // one does (the batch resumes its slow lanes so), with many points resumed.
-    int retried = 0, resumed = 0, differ = 0;
+    // A solve stopped after 3 iterations and resumed from the 4th ends bit for bit where the
+    // whole one does (the batch resumes its slow lanes so), with many points resumed. Just
+    // past lockup Newton from the lossless guess leaves the schedule (ε_2 < 0) and is
+    // reflected back into it (ScheduleReflection); every solution lies inside (|s| ≤ 2),
+    // and on both sides of lockup. (Half the points ask for more torque than this small
+    // transmission's losses leave near lockup, and have no solution.)
+    int resumed = 0, differ = 0, reflected = 0, outside = 0, unsolved = 0;
     with_kernel(t, SolverOptions{}, [&](const auto& k) {
       using K = std::decay_t<decltype(k)>;
       for (Eigen::Index i = 0; i < n; ++i) {
-        const auto whole = k.inverse_first(in.omega_e[i], in.omega_o[i], in.load, in.target[i]);
-        retried += !whole.good;
+        const auto whole = k.inverse_solution(in.omega_e[i], in.omega_o[i], in.load, in.target[i]);
         auto parts = k.inverse_begin(in.omega_e[i], in.omega_o[i], in.load, in.target[i], 3);
-        if (K::pending(parts.n)) {
+        if (K::pending(parts)) {
           ++resumed;
           k.inverse_resume(in.omega_e[i], in.omega_o[i], in.load, in.target[i], 4, parts);
         }
-        K::judge_first(parts);
         const auto same = [](double a, double b) { return a == b || (std::isnan(a) && std::isnan(b)); };
-        differ += !(same(parts.n.x, whole.n.x) && same(parts.n.p, whole.n.p) && parts.n.iterations == whole.n.iterations &&
-                    parts.n.converged == whole.n.converged && parts.good == whole.good);
+        differ += !(same(parts.x, whole.x) && same(parts.p, whole.p) && parts.iterations == whole.iterations &&
+                    parts.converged == whole.converged);
+        if (!whole.converged) {
+          ++unsolved;
+          continue;
+        }
+        outside += std::abs(whole.x) > 2;
+        // Lossless guess on one branch, the solution on the other.
+        const UnitSpeeds<double> w = unit_speeds(oc, in.omega_e[i], in.omega_o[i]);
+        const double s0 = schedule_of_ratio(t.unit_2.displacement * w.omega_2 / (t.unit_1.displacement * w.omega_1));
+        reflected += s0 * whole.x < 0;
       }
       return 0;
     });
-    INFO(n << " points, " << retried << " retried, " << resumed << " resumed after 3 iterations");
-    CHECK(retried > 2 * kLanes);
+    INFO(n << " points, " << resumed << " resumed after 3 iterations, " << reflected << " reflected, " << outside
+           << " outside the schedule, " << unsolved << " unsolved");
     CHECK(resumed > n / 4);
     CHECK(differ == 0);
+    CHECK(outside == 0);
+    CHECK(reflected > n / 10);
     PointTable scalar;
     evaluate_scalar(t, in, scalar);
     for (const int threads : {1, 2}) {

@@ -132,48 +132,32 @@ template <class K> void solve_range(const K& k, const ForwardView& in, PointTabl
 }
 
 // The packets of points [b, e) of an inverse batch. Each packet is solved from the lossless
-// guess for kFirstIterations Newton iterations; lanes still iterating then are queued and
-// resumed kLanes at a time, and the lanes that need other starts (the kernel's inverse_retry:
-// near lockup, light loads) are queued and retried kLanes at a time, so that a packet does not
-// pay for its worst lane. Lanes are independent and a resumed Newton solve ends where an
-// uninterrupted one does (newton2), so every point's numbers are those of inverse().
+// guess for kFirstIterations Newton iterations; lanes still iterating then (near lockup, the
+// points with no solution, which run to max_iterations) are queued and resumed kLanes at a
+// time, so that a packet does not pay for its worst lane. Lanes are independent and a resumed
+// Newton solve ends where an uninterrupted one does (newton2), so every point's numbers are
+// those of inverse().
 // In a table streamed past the caches, a packet with queued lanes is staged (in cache, up to
 // kStagedPackets of them) and stored once they are done: rewriting a queued lane's row there
-// cost a miss per field (near lockup at 10⁵ points, half the speed). A table in cache is
-// written directly, and a queued lane's row again (staging every packet cost 5–13 %).
-constexpr int kFirstIterations = 10;  // nearly every lane converges in 4–8
+// cost a miss per field. A table in cache is written directly, and a queued lane's row again
+// (staging every packet cost 5–13 %).
+constexpr int kFirstIterations = 10;  // nearly every lane converges in 3–8
 constexpr int kStagedPackets = 16;    // about 40 kB of OperatingPoint<Lanes>
 template <class K> void solve_range(const K& k, const InverseView& in, PointTable& out, Index b, Index e, bool streamed) {
-  using Start = typename K::template InverseStart<Lanes>;
+  using Newton = detail::NewtonResult<Lanes>;
   struct Pending {
-    Index i = 0;       // the point's row
+    Index i = 0;          // the point's row
     int slot = 0, l = 0;  // its staged packet and lane
-    double x = 0, p = 0, iterations = 0, s0 = 0;
-    bool converged = false;
+    double x = 0, p = 0, iterations = 0;
   };
   struct Queue {
     std::array<Pending, kLanes> q;
     int n = 0;
   };
   std::vector<OperatingPoint<Lanes>> stage(streamed ? static_cast<std::size_t>(kStagedPackets) : 0);
-  Queue slow, retries;
+  Queue slow;
   const int cap = std::min(kFirstIterations, k.options.max_iterations);
   const bool capped = cap < k.options.max_iterations;
-  // The queued lanes as a packet (a short queue repeats its last lane) and its inputs.
-  const auto gather = [&](const Queue& q, Lanes& w_e, Lanes& w_o, Lanes& target, Start& st) {
-    for (int l = 0; l < kLanes; ++l) {
-      const Pending& x = q.q[std::size_t(std::min(l, q.n - 1))];
-      w_e.set(l, in.omega_e[x.i]);
-      w_o.set(l, in.omega_o[x.i]);
-      target.set(l, in.target[x.i]);
-      st.n.x.set(l, x.x);
-      st.n.p.set(l, x.p);
-      st.n.iterations.set(l, x.iterations);
-      st.n.converged.m[l] = x.converged ? -1 : 0;
-      st.s0.set(l, x.s0);
-      st.good.m[l] = 0;
-    }
-  };
   // Writes lane l of the queue's packet into its point's staged packet, or its row.
   const auto write = [&](const Queue& q, const OperatingPoint<Lanes>& op) {
     for (int l = 0; l < q.n; ++l) {
@@ -184,45 +168,29 @@ template <class K> void solve_range(const K& k, const InverseView& in, PointTabl
         for_each_field([&](const char*, Eigen::ArrayXd& col, const Lanes& v) { col[x.i] = v[l]; }, out, op);
     }
   };
-  // Point x (row, staged packet and lane) with its solver state from lane l of st.
-  const auto pending_of = [](Pending x, const Start& st, int l) {
-    x.x = st.n.x[l];
-    x.p = st.n.p[l];
-    x.iterations = st.n.iterations[l];
-    x.s0 = st.s0[l];
-    x.converged = st.n.converged.m[l] != 0;
-    return x;
-  };
-  const auto retry = [&] {
-    Lanes w_e, w_o, target;
-    Start st;
-    gather(retries, w_e, w_o, target, st);
-    k.inverse_retry(w_e, w_o, in.load, target, st);
-    write(retries, k.finish_inverse(w_e, w_o, st.n));
-    retries.n = 0;
-  };
-  const auto queue_retry = [&](const Pending& x) {
-    retries.q[std::size_t(retries.n++)] = x;
-    if (retries.n == kLanes) retry();
-  };
+  // The queued lanes as a packet (a short queue repeats its last lane), resumed and written.
   const auto resume = [&] {
     Lanes w_e, w_o, target;
-    Start st;
-    gather(slow, w_e, w_o, target, st);
-    k.inverse_resume(w_e, w_o, in.load, target, cap + 1, st);
-    K::judge_first(st);
-    write(slow, k.finish_inverse(w_e, w_o, st.n));
-    const Queue done = slow;
+    Newton n;
+    for (int l = 0; l < kLanes; ++l) {
+      const Pending& x = slow.q[std::size_t(std::min(l, slow.n - 1))];
+      w_e.set(l, in.omega_e[x.i]);
+      w_o.set(l, in.omega_o[x.i]);
+      target.set(l, in.target[x.i]);
+      n.x.set(l, x.x);
+      n.p.set(l, x.p);
+      n.iterations.set(l, x.iterations);
+      n.converged.m[l] = 0;
+    }
+    k.inverse_resume(w_e, w_o, in.load, target, cap + 1, n);
+    write(slow, k.finish_inverse(w_e, w_o, n));
     slow.n = 0;
-    for (int l = 0; l < done.n; ++l)
-      if (!st.good.m[l]) queue_retry(pending_of(done.q[std::size_t(l)], st, l));
   };
   // Streamed: the staged packets (those with queued lanes) and their rows.
   std::array<std::pair<Index, Index>, kStagedPackets> staged_rows;
   int staged = 0;
   const auto flush = [&] {
     if (slow.n > 0) resume();
-    if (retries.n > 0) retry();
     for (int j = 0; j < staged; ++j)
       store_lanes<true>(out, stage[std::size_t(j)], staged_rows[std::size_t(j)].first, staged_rows[std::size_t(j)].second);
     staged = 0;
@@ -230,12 +198,11 @@ template <class K> void solve_range(const K& k, const InverseView& in, PointTabl
   for (Index i = b; i < e; i += kLanes) {
     const Index m = std::min<Index>(kLanes, e - i);
     const Lanes w_e = load_lanes(in.omega_e, i, m), w_o = load_lanes(in.omega_o, i, m), target = load_lanes(in.target, i, m);
-    Start st = k.inverse_begin(w_e, w_o, in.load, target, cap);
-    const num::mask_t<Lanes> slow_lanes = capped ? K::pending(st.n) : num::mask_t<Lanes>{};
-    K::judge_first(st);
+    const Newton n = k.inverse_begin(w_e, w_o, in.load, target, cap);
+    const num::mask_t<Lanes> slow_lanes = capped ? K::pending(n) : num::mask_t<Lanes>{};
     bool queues = false;
-    for (int l = 0; l < int(m); ++l) queues = queues || slow_lanes.m[l] || !st.good.m[l];
-    const OperatingPoint<Lanes> op = k.finish_inverse(w_e, w_o, st.n);
+    for (int l = 0; l < int(m); ++l) queues = queues || slow_lanes.m[l];
+    const OperatingPoint<Lanes> op = k.finish_inverse(w_e, w_o, n);
     if (!queues) {
       if (streamed) store_lanes<true>(out, op, i, m);
       else store_lanes<false>(out, op, i, m);
@@ -251,13 +218,9 @@ template <class K> void solve_range(const K& k, const InverseView& in, PointTabl
     }
     const int slot = streamed ? staged++ : 0;
     for (int l = 0; l < int(m); ++l) {
-      const Pending at{.i = i + l, .slot = slot, .l = l};
-      if (slow_lanes.m[l]) {
-        slow.q[std::size_t(slow.n++)] = pending_of(at, st, l);
-        if (slow.n == kLanes) resume();
-      } else if (!st.good.m[l]) {
-        queue_retry(pending_of(at, st, l));
-      }
+      if (!slow_lanes.m[l]) continue;
+      slow.q[std::size_t(slow.n++)] = {.i = i + l, .slot = slot, .l = l, .x = n.x[l], .p = n.p[l], .iterations = n.iterations[l]};
+      if (slow.n == kLanes) resume();
     }
   }
   flush();

@@ -140,9 +140,14 @@ template <class V> HMT_INLINE std::pair<V, V> newton_step(const num::Dual<V>& r1
 // Iterations first..last (last 0: o.max_iterations). An iteration depends on (x, p) alone, so
 // a solve stopped after iteration k and resumed from its (x, p) with first = k + 1 ends
 // exactly where the uninterrupted one does (the batch resumes slow lanes packed together).
-template <class V, class R>
+// wrap(x, p) maps each new iterate onto an equivalent one (the inverse solve's schedule
+// symmetry); the forward solve's is the identity.
+struct NoWrap {
+  template <class V> HMT_INLINE void operator()(V&, V&) const {}
+};
+template <class V, class R, class W = NoWrap>
 NewtonResult<V> newton2(V x, V p, const V& x_scale, const V& x_step, const V& p_scale, const R& residual,
-                        const SolverOptions& o, int first = 1, int last = 0) {
+                        const SolverOptions& o, int first = 1, int last = 0, const W& wrap = {}) {
   using D = num::Dual<V>;
   const V zero = num::constant<V>(0.0), tol = num::constant<V>(o.tolerance);
   num::mask_t<V> conv = num::lt(num::constant<V>(1.0), zero);  // all false
@@ -174,12 +179,14 @@ NewtonResult<V> newton2(V x, V p, const V& x_scale, const V& x_step, const V& p_
     // Lanes that are done keep their values: each lane then ends where the scalar loop for
     // it stops, bit for bit, whatever its neighbours need (batch = scalar, and a lane's result
     // does not depend on which points share its packet).
+    V x_new = x - lam * dx, p_new = p - lam * dq;
+    wrap(x_new, p_new);
     if constexpr (num::is_lanes_v<V>) {
-      x = num::select(done, x, V(x - lam * dx));
-      p = num::select(done, p, V(p - lam * dq));
+      x = num::select(done, x, x_new);
+      p = num::select(done, p, p_new);
     } else {
-      x = x - lam * dx;
-      p = p - lam * dq;
+      x = x_new;
+      p = p_new;
     }
     const num::mask_t<V> small =
         num::mask_and(num::le(V(num::abs(dx)), V(tol * (num::abs(x) + x_scale))),
@@ -285,68 +292,35 @@ template <class Circuit, class B1, class B2, class P> struct SteadyStateKernel {
   template <class V> OperatingPoint<V> inverse(const V& w_e, const V& w_o, Load load, const V& target) const {
     return finish_inverse(w_e, w_o, inverse_solution(w_e, w_o, load, target));
   }
-  // inverse()'s Newton result (s, Δp), without the operating point.
+  // inverse()'s Newton result (s, Δp), without the operating point: Newton from the lossless
+  // guess, its iterates kept inside the schedule (ScheduleReflection). Where it does not
+  // converge (typically a load beyond what the losses allow at that speed, or just past
+  // lockup at high torque, where unit 1's Coulomb friction reverses as it passes standstill and
+  // the speeds in that step are reached by no setting near lockup) the point has no numbers.
+  // (Until stop 21 the inverse solve retried from the guess mirrored to the other side of
+  // the schedule, then from fixed points, wherever Newton had converged outside it: near
+  // lockup half the points. The reflection made every such retry unnecessary, on the
+  // benchmark's and the tests' random transmissions, for every loss model.)
   template <class V> detail::NewtonResult<V> inverse_solution(const V& w_e, const V& w_o, Load load, const V& target) const {
-    InverseStart<V> st = inverse_first(w_e, w_o, load, target);
-    if (!num::all(st.good)) inverse_retry(w_e, w_o, load, target, st);
-    return st.n;
+    return inverse_begin(w_e, w_o, load, target, 0);
   }
-
-  // The inverse solve in its stages, for batches that solve the retries of many packets'
-  // lanes together (batch.cpp): inverse() is inverse_first, inverse_retry where a lane is not
-  // good, then finish_inverse. A lane's result depends on its own inputs and stage only.
-  template <class V> struct InverseStart {
-    detail::NewtonResult<V> n;
-    V s0;                  // the lossless guess
-    num::mask_t<V> good;   // solved inside the schedule, or not converged at all
-  };
-  template <class V> InverseStart<V> inverse_first(const V& w_e, const V& w_o, Load load, const V& target) const {
-    InverseStart<V> st = inverse_begin(w_e, w_o, load, target, options.max_iterations);
-    judge_first(st);
-    return st;
-  }
-  // inverse_first in parts: Newton from the lossless guess for iterations 1..last only; the
-  // lanes still iterating (pending()) are resumed by inverse_resume, from iteration last + 1.
-  // Then judge_first sets good. The batch resumes a packet's slow lanes, which would hold
-  // the packet for up to max_iterations, packed with other packets' (the lanes that do not
-  // converge near lockup: 1.5 % of the points, and one packet in nine).
-  template <class V> InverseStart<V> inverse_begin(const V& w_e, const V& w_o, Load load, const V& target, int last) const {
+  // inverse_solution in parts: Newton for iterations 1..last only (0: all); the lanes still
+  // iterating (pending()) are resumed by inverse_resume, from iteration last + 1, and end
+  // where the whole solve does. The batch resumes a packet's slow lanes, which would hold
+  // the packet for up to max_iterations, packed with other packets' (near lockup, the
+  // lanes that do not converge: 1.2 % of the benchmark's points, in one packet in nine).
+  template <class V> detail::NewtonResult<V> inverse_begin(const V& w_e, const V& w_o, Load load, const V& target, int last) const {
     const UnitSpeeds<V> w = unit_speeds(circuit, w_e, w_o);
     // Lossless settings: ε_1/ε_2 = D_2ω_2/(D_1ω_1), mapped onto the schedule.
     const V s0 = schedule_of_ratio(V((D_2 * w.omega_2) / (D_1 * w.omega_1)));
-    const num::mask_t<V> none = num::lt(num::constant<V>(1.0), num::constant<V>(0.0));
-    return {solve_inverse_from_guess(w_e, w_o, load, target, s0, last), s0, none};
+    return solve_inverse_from_guess(w_e, w_o, load, target, s0, last);
   }
   template <class V> static num::mask_t<V> pending(const detail::NewtonResult<V>& n) {
     return num::mask_and(num::mask_not(n.converged), num::mask_and(num::isfinite(n.x), num::isfinite(n.p)));
   }
-  template <class V> void inverse_resume(const V& w_e, const V& w_o, Load load, const V& target, int first, InverseStart<V>& st) const {
-    st.n = newton_inverse(inverse_residual(w_e, w_o, load, target), st.n.x, st.n.p, first);
-  }
-  template <class V> static void judge_first(InverseStart<V>& st) {
-    // Lanes that did not converge at all are left alone: typically a load beyond what the
-    // losses allow at that speed (though just past lockup at high torque a far-branch solution
-    // can exist that none of the other starts reaches either).
-    st.good = num::mask_or(usable(st.n), num::mask_not(st.n.converged));
-  }
-  // Where leakage rivals the ideal flows (near lockup, light loads) the lossless guess can sit
-  // on the wrong side, and Newton then finds a second solution outside the schedule (|s| > 2).
-  // Such lanes are solved again from other starts, and the first solution inside the schedule
-  // is kept: first the guess mirrored to the other side of the schedule, then fixed points.
-  template <class V> void inverse_retry(const V& w_e, const V& w_o, Load load, const V& target, InverseStart<V>& st) const {
-    detail::NewtonResult<V>& n = st.n;
-    num::mask_t<V>& good = st.good;
-    for (int k = 0; k < 6 && !num::all(good); ++k) {
-      static constexpr double alternatives[] = {0.0, 1.0, -1.0, 1.9, -1.9};
-      const V start = k == 0 ? V(-st.s0) : num::constant<V>(alternatives[k - 1]);
-      const detail::NewtonResult<V> r = solve_inverse_from_guess(w_e, w_o, load, target, start);
-      const num::mask_t<V> take = num::mask_and(num::mask_not(good), usable(r));
-      n.x = num::select(take, r.x, n.x);
-      n.p = num::select(take, r.p, n.p);
-      n.iterations = num::select(take, V(n.iterations + r.iterations), n.iterations);
-      n.converged = num::mask_or(n.converged, take);
-      good = num::mask_or(good, take);
-    }
+  template <class V> void inverse_resume(const V& w_e, const V& w_o, Load load, const V& target, int first,
+                                         detail::NewtonResult<V>& n) const {
+    n = newton_inverse(inverse_residual(w_e, w_o, load, target), n.x, n.p, first);
   }
   // The operating point of an inverse solve's Newton result (s, Δp); |s| > 2 is eps_range.
   template <class V> OperatingPoint<V> finish_inverse(const V& w_e, const V& w_o, const detail::NewtonResult<V>& n) const {
@@ -381,13 +355,38 @@ template <class Circuit, class B1, class B2, class P> struct SteadyStateKernel {
   }
 
   // Newton on the inverse residual: s steps of at most 0.25, s converged to kInverseSScale and
-  // Δp to kInversePScale absolute (with the relative tolerance).
+  // Δp to kInversePScale absolute (with the relative tolerance), iterates reflected into the
+  // schedule (ScheduleReflection).
   static constexpr double kInverseSScale = 1.0, kInverseSStep = 0.25, kInversePScale = 1e5;
+  // Not inlined into its callers: where GCC did (the scalar loop, once the inverse had one
+  // call site), the scalar inverse ran 20 % slower.
   template <class V, class R>
-  detail::NewtonResult<V> newton_inverse(const R& residual, const V& s, const V& p, int first = 1, int last = 0) const {
+  [[gnu::noinline]] detail::NewtonResult<V> newton_inverse(const R& residual, const V& s, const V& p, int first = 1,
+                                                           int last = 0) const {
     return detail::newton2(s, p, num::constant<V>(kInverseSScale), num::constant<V>(kInverseSStep),
-                           num::constant<V>(kInversePScale), residual, options, first, last);
+                           num::constant<V>(kInversePScale), residual, options, first, last, ScheduleReflection{});
   }
+  // The circuit is unchanged by (ε_1, ε_2, Δp) → (−ε_1, −ε_2, −Δp): the ideal flows and the
+  // leakage change sign together, the torques and the loss magnitudes do not
+  // (hydrostatic_unit.hpp: every loss model takes |ε|, |ω|, |Δp|). Just past lockup Newton
+  // from the lossless guess steps to 2 < |s| < 4 (ε_1 = ±1, ε_2 < 0), the settings of
+  // s ∓ 4 (exactly so at δ = 0) with Δp negated. Reflecting the iterate there keeps Newton
+  // inside the schedule: its iterates are those of the unreflected solve, mirrored (the
+  // Jacobian transforms with the variables, and s ∓ 4 is exact in floating point for
+  // 2 ≤ |s| ≤ 4), so it converges at the same speed to the solution inside the schedule
+  // (before stop 21 it had found that solution by a second Newton solve from the guess
+  // mirrored to the other side of the schedule: near lockup half the points, 4–6 more
+  // iterations each).
+  struct ScheduleReflection {
+    template <class V> HMT_INLINE void operator()(V& s, V& p) const {
+      const V two = num::constant<V>(2.0), four = num::constant<V>(4.0);
+      const V as = num::abs(s);
+      const num::mask_t<V> out = num::mask_and(num::gt(as, two), num::lt(as, four));
+      if (!num::any(out)) return;
+      s = num::select(out, V(s - num::sgn(s) * four), s);
+      p = num::select(out, V(-p), p);
+    }
+  };
 
   // Newton from schedule parameter s_guess and the pressure its lossless settings carry.
   template <class V>
@@ -397,11 +396,6 @@ template <class Circuit, class B1, class B2, class P> struct SteadyStateKernel {
     const V p_guess = load == Load::engine_torque ? V(target / engine_torque_per_dp(circuit, a, b))
                                                   : V(target / output_torque_per_dp(circuit, a, b));
     return newton_inverse(inverse_residual(w_e, w_o, load, target), s_guess, p_guess, 1, last);
-  }
-  // Converged to finite numbers inside the schedule (|s| ≤ 2).
-  template <class V> static num::mask_t<V> usable(const detail::NewtonResult<V>& r) {
-    return num::mask_and(num::mask_and(r.converged, num::isfinite(r.x)),
-                         num::mask_and(num::isfinite(r.p), num::le(V(num::abs(r.x)), num::constant<V>(2.0))));
   }
   // With the settings, and the circuit state where the caller has it (else it is computed).
   template <class V>
