@@ -183,6 +183,52 @@ TEST_CASE("Forward and inverse solves are inverses of each other", "[steady][inv
   CHECK(checked >= 100);
 }
 
+TEST_CASE("Just past lockup the inverse solve finds the setting on the schedule's other branch", "[steady][inverse]") {
+  // Output-coupled circuit, ε_1 = −1 and small ε_2 > 0 (s just above −2): the lossless
+  // guess for the resulting output speed is on the positive branch (ε_1 = +1, s near +2),
+  // because leakage shifts the speed past lockup. Newton from there leaves the schedule at
+  // s > 2 (ε_2 < 0), which is the same circuit as s − 4 with Δp reversed; the solve must
+  // come back with the forward solve's setting, inside the schedule, in as few iterations
+  // as elsewhere (no second solve).
+  const LossKind kind = GENERATE(LossKind::pourmovahed, LossKind::polynomial);
+  Rng r(230 + int(kind));
+  int across = 0, same = 0;
+  for (int n = 0; n < 400; ++n) {
+    Case c = random_case(r, true, kind, true, Load::output_torque);
+    c.s = r.uniform(-1.995, -1.9);
+    c.target = r.uniform(50, 400);
+    const OperatingPoint<double> f = forward(c);
+    if (int(f.status) & status::unsolved) continue;
+    const auto& oc = std::get<OutputCoupled<double>>(c.t.circuit);
+    const UnitSpeeds<double> w = unit_speeds(oc, c.w_e, f.omega_o);
+    const double s0 = schedule_of_ratio(c.t.unit_2.displacement * w.omega_2 / (c.t.unit_1.displacement * w.omega_1));
+    if (s0 < 0) continue;  // the guess is on the solution's branch: the usual case
+    ++across;
+    const OperatingPoint<double> i = solve_inverse(c.t, c.w_e, f.omega_o, Load::output_torque, f.M_o);
+    INFO("loss model " << int(kind) << ", case " << n << ", s " << c.s << ", lossless guess " << s0);
+    REQUIRE(int(i.status) == status::ok);
+    CHECK(i.iterations <= 10);
+    // A solution (the forward solve from its settings at its engine torque gives the speed
+    // and torque asked for) ...
+    const OperatingPoint<double> g = solve_forward(c.t, c.w_e, i.eps_1, i.eps_2, Load::engine_torque, i.M_e);
+    REQUIRE(!(int(g.status) & status::unsolved));
+    CHECK(rel_err(g.omega_o, f.omega_o, c.w_e * 1e-3) < 1e-9);
+    CHECK(rel_err(g.M_o, f.M_o, 1.0) < 1e-9);
+    // ... and the forward solve's own, but where leakage is so large that the guess is far
+    // from lockup (several settings give the same output there, as for the other test).
+    if (std::abs(i.s - c.s) < 1e-9) {
+      ++same;
+      CHECK(rel_err(i.dp, f.dp, 1e5) < 1e-9);
+      CHECK(rel_err(i.M_e, f.M_e, 1.0) < 1e-9);
+    } else {
+      CHECK(s0 < 1.9);
+    }
+  }
+  INFO(across << " points past lockup with the guess on the other branch, " << same << " solved to the forward's setting");
+  CHECK(same >= 0.8 * across);
+  CHECK(across >= 20);
+}
+
 TEST_CASE("Forward solve for a given output speed finds the pressure the leakage needs", "[steady]") {
   Rng r(300);
   for (int n = 0; n < 100; ++n) {
