@@ -354,6 +354,13 @@ Attempt run_ipopt(Scaled& f, const std::vector<double>& z0, const SolverSpec& sp
   // when MUMPS asks for more.
   o->SetIntegerValue("mumps_mem_percent", 10);
   o->SetIntegerValue("mumps_pivot_order", 0);
+  // No iterative-refinement step where the first solve's residual already meets Ipopt's test
+  // (it still refines where it does not): each MUMPS call, a solve included, ends by
+  // computing the memory its save/restore feature would need (MUMPS 5.5 does so whatever the
+  // caller asks), and on these KKT systems that and the extra solve were a sixth of the wall
+  // time. Same optima, 15-23 % less wall time on every shipped problem
+  // (docs/benchmarks/optimise-xeon-2core-stop21.txt).
+  o->SetIntegerValue("min_refinement_steps", 0);
   o->SetNumericValue("tol", spec.tolerance);
   o->SetNumericValue("constr_viol_tol", 1e-8);
   o->SetNumericValue("acceptable_tol", 1e-6);
