@@ -1,5 +1,8 @@
 // ceres::Jet through the model: the same values as double, derivatives equal to
 // finite differences (what Ipopt and Ceres will rely on).
+#include <set>
+#include <string>
+
 #include <catch2/catch.hpp>
 
 #include "helpers.hpp"
@@ -125,6 +128,28 @@ TEST_CASE("Linearised Jet step equals Newton in Jets from the double solution", 
           t.circuit);
     };
     const auto [lin, newton] = both(p0.s, p0.dp);
+    // The design's fields only (Fields::design, as a duty evaluation's gradient asks): those
+    // bit for bit as in the whole point, the rest zero.
+    {
+      OperatingPoint<J> part;
+      const J wj(w_e), woj(w_o), mj(M_o), sj(p0.s), pj(p0.dp);
+      solve_inverse_from_points<J>(t, 1, &wj, &woj, Load::output_torque, &mj, &sj, &pj, &part, o, Fields::design);
+      const std::set<std::string> design{"omega_e", "omega_1", "omega_2", "omega_o", "M_e", "M_o", "eps_1", "eps_2",
+                                         "s", "dp", "P_in", "L_leak_1", "L_torque_1", "L_leak_2", "L_torque_2",
+                                         "L_gear_1", "L_gear_2", "L_mech", "P_loss", "status", "iterations"};
+      for_each_field(
+          [&](const char* name, const J& a, const J& whole) {
+            INFO(name);
+            if (design.count(name)) {
+              CHECK(a.a == whole.a);
+              for (int k = 0; k < kN; ++k) CHECK(a.v[k] == whole.v[k]);
+            } else {
+              CHECK(a.a == 0.0);
+              CHECK(a.v.isZero());
+            }
+          },
+          part, lin);
+    }
     for_each_field(
         [&](const char* name, const J& a, const J& b) {
           if (std::string(name) == "iterations") return;

@@ -116,7 +116,7 @@ void DutyEvaluator::solve(const Transmission<T>& t, const T& i_fr, const double*
       p0[j] = T(dp_from[b + j]);
     }
     solve_inverse_from_points<T>(t, np, w_e.data(), w_o.data(), Load::output_torque, M_o.data(), s0.data(), p0.data(), out,
-                                 options_);
+                                 options_, Fields::design);
   } else {
     solve_inverse_points<T>(t, np, w_e.data(), w_o.data(), Load::output_torque, M_o.data(), out, options_);
   }

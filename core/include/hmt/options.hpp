@@ -32,7 +32,10 @@ inline void require_option(bool ok, std::string_view field, double value, std::s
 }
 // lo ≤ v ≤ hi, finite.
 inline void require_in(std::string_view field, double v, double lo, double hi) {
-  require_option(v >= lo && v <= hi, field, v, "must be in [" + number_text(lo) + ", " + number_text(hi) + "]");
+  // The message only on failure: validate() runs at every library entry point, and the
+  // solvers' inner calls (a duty evaluation's chunks of points) spent 2 % formatting it.
+  if (!(v >= lo && v <= hi))
+    require_option(false, field, v, "must be in [" + number_text(lo) + ", " + number_text(hi) + "]");
 }
 
 // Enums selected by name: a table of (value, name) pairs.

@@ -82,6 +82,12 @@ template <class V> struct OperatingPoint {
   V iterations;                          // Newton iterations taken
 };
 
+// Which fields a solve fills: all, or (for a design's derivatives, where every field of a
+// Jet point costs seven doubles) those a duty evaluation takes — ω_e, ω_1, ω_2, ω_o, M_e,
+// M_o, ε_1, ε_2, s, Δp, P_in, the losses L_* and P_loss, status, iterations; the others
+// are then zero.
+enum class Fields { all, design };
+
 // Calls f(name, a.field, b.field...) for every field, in the order above.
 template <class F, class... Ops> void for_each_field(F&& f, Ops&&... o) {
 #define HMT_FIELD(x) f(#x, o.x...);
@@ -263,7 +269,7 @@ template <class Circuit, class B1, class B2, class P> struct SteadyStateKernel {
   // the state at the stepped point up to δ² (round-off, the point having converged), for one
   // circuit state in Jets instead of two (the step's and the finish's). Where the step is not
   // within the tolerance (the guess had not converged) this is inverse_from.
-  template <class V>
+  template <Fields F = Fields::all, class V>
   OperatingPoint<V> inverse_linearised(const V& w_e, const V& w_o, Load load, const V& target, const V& s_guess,
                                        const V& p_guess) const {
     static_assert(!num::is_lanes_v<V>, "one point at a time");
@@ -286,7 +292,7 @@ template <class Circuit, class B1, class B2, class P> struct SteadyStateKernel {
     const CircuitState<V> sv{lin(st.omega_1), lin(st.omega_2), lin_unit(st.unit_1), lin_unit(st.unit_2),
                              lin(st.M_e),     lin(st.M_o),     lin(st.L_gear_1),    lin(st.L_gear_2), lin(st.L_mech)};
     detail::NewtonResult<V> n{V(s_guess - ds), V(p_guess - dq), num::constant<V>(1.0), true};
-    return finish_inverse(w_e, w_o, n, lin(e_1), lin(e_2), &sv);
+    return finish_inverse<F>(w_e, w_o, n, lin(e_1), lin(e_2), &sv);
   }
 
   template <class V> OperatingPoint<V> inverse(const V& w_e, const V& w_o, Load load, const V& target) const {
@@ -398,7 +404,7 @@ template <class Circuit, class B1, class B2, class P> struct SteadyStateKernel {
     return newton_inverse(inverse_residual(w_e, w_o, load, target), s_guess, p_guess, 1, last);
   }
   // With the settings, and the circuit state where the caller has it (else it is computed).
-  template <class V>
+  template <Fields F = Fields::all, class V>
   OperatingPoint<V> finish_inverse(const V& w_e, const V& w_o, const detail::NewtonResult<V>& n, const V& e_1, const V& e_2,
                                    const CircuitState<V>* state) const {
     const V s = n.x;
@@ -406,7 +412,7 @@ template <class Circuit, class B1, class B2, class P> struct SteadyStateKernel {
         num::select(num::gt(V(num::abs(s)), num::constant<V>(2.0)), num::constant<V>(status::eps_range), num::constant<V>(0.0));
     detail::NewtonResult<V> m = n;
     m.x = w_o;
-    OperatingPoint<V> op = finish(w_e, w_o, e_1, e_2, s, m, out_of_range, state);
+    OperatingPoint<V> op = finish<F>(w_e, w_o, e_1, e_2, s, m, out_of_range, state);
     op.omega_o = w_o;
     return op;
   }
@@ -418,7 +424,7 @@ template <class Circuit, class B1, class B2, class P> struct SteadyStateKernel {
     return num::select(num::ge(V(num::abs(e_1)), one), past, e_1);
   }
 
-  template <class V>
+  template <Fields F = Fields::all, class V>
   OperatingPoint<V> finish(const V& w_e, const V& w_o, const V& e_1, const V& e_2, const V& s,
                            const detail::NewtonResult<V>& n, const V& extra_status,
                            const CircuitState<V>* state = nullptr) const {
@@ -426,32 +432,35 @@ template <class Circuit, class B1, class B2, class P> struct SteadyStateKernel {
     const CircuitState<V> st =
         state ? *state : circuit_state(circuit, loss_1, loss_2, D_1, D_2, w_e, w_o, e_1, e_2, n.p, options.sign_smoothing);
     OperatingPoint<V> op;
+    if constexpr (F == Fields::design) op = OperatingPoint<V>{};  // the fields not filled are zero
     op.omega_e = w_e;
     op.omega_o = w_o;
     op.omega_1 = st.omega_1;
     op.omega_2 = st.omega_2;
     op.M_e = st.M_e;
     op.M_o = st.M_o;
-    op.M_1 = st.unit_1.M;
-    op.M_2 = st.unit_2.M;
     op.eps_1 = e_1;
     op.eps_2 = e_2;
     op.s = s;
     op.dp = n.p;
-    op.Q = st.unit_1.Q;
     op.P_in = st.M_e * w_e;
-    op.P_out = st.M_o * w_o;
-    op.P_h = n.p * st.unit_1.Q;
-    op.P_m = op.P_out - st.unit_2.M * st.omega_2;
-    op.P_h_ratio = op.P_h / op.P_in;
-    op.R_t = w_o / w_e;
-    op.P_h_ratio_ideal = ideal_power_ratio(circuit, op.R_t);
-    const V one = num::constant<V>(1.0);
-    op.regime = num::select(num::lt(op.P_h_ratio_ideal, zero), num::constant<V>(1.0),
-                            num::select(num::gt(op.P_h_ratio_ideal, one), num::constant<V>(2.0), zero));
-    const V eta_drive = num::max(op.P_out, zero) / op.P_in;
-    const V eta_overrun = num::max(V(-op.P_in), zero) / V(-op.P_out);
-    op.eta = num::select(num::gt(op.P_in, zero), eta_drive, num::select(num::lt(op.P_out, zero), eta_overrun, zero));
+    if constexpr (F == Fields::all) {
+      op.M_1 = st.unit_1.M;
+      op.M_2 = st.unit_2.M;
+      op.Q = st.unit_1.Q;
+      op.P_out = st.M_o * w_o;
+      op.P_h = n.p * st.unit_1.Q;
+      op.P_m = op.P_out - st.unit_2.M * st.omega_2;
+      op.P_h_ratio = op.P_h / op.P_in;
+      op.R_t = w_o / w_e;
+      op.P_h_ratio_ideal = ideal_power_ratio(circuit, op.R_t);
+      const V one = num::constant<V>(1.0);
+      op.regime = num::select(num::lt(op.P_h_ratio_ideal, zero), num::constant<V>(1.0),
+                              num::select(num::gt(op.P_h_ratio_ideal, one), num::constant<V>(2.0), zero));
+      const V eta_drive = num::max(op.P_out, zero) / op.P_in;
+      const V eta_overrun = num::max(V(-op.P_in), zero) / V(-op.P_out);
+      op.eta = num::select(num::gt(op.P_in, zero), eta_drive, num::select(num::lt(op.P_out, zero), eta_overrun, zero));
+    }
     const V adp = num::abs(n.p);
     // Loss powers with the signs the unit applied (|x| when the signs are exact).
     const SignSmoothing& sm = options.sign_smoothing;
@@ -478,8 +487,14 @@ template <class Circuit, class B1, class B2, class P> struct SteadyStateKernel {
                          flag(num::gt(op.P_in, num::lift<V>(limits.power_in_max)), status::engine_power) + extra_status;
     // An unsolved point carries no numbers, only its status.
     const V code = num::select(unsolved, unsolved_code, limit_code);
-    for_each_field(
-        [&](const char*, V& f) { f = num::select(unsolved, nan, f); }, op);
+    if constexpr (F == Fields::all) {
+      for_each_field([&](const char*, V& f) { f = num::select(unsolved, nan, f); }, op);
+    } else if (num::any(unsolved)) {
+      for (V* f : {&op.omega_1, &op.omega_2, &op.omega_o, &op.M_e, &op.M_o, &op.eps_1, &op.eps_2, &op.s, &op.dp, &op.P_in,
+                   &op.L_leak_1, &op.L_torque_1, &op.L_leak_2, &op.L_torque_2, &op.L_gear_1, &op.L_gear_2, &op.L_mech,
+                   &op.P_loss})
+        *f = num::select(unsolved, nan, *f);
+    }
     op.omega_e = w_e;
     op.status = code;
     op.iterations = n.iterations;
@@ -570,11 +585,15 @@ void solve_inverse_points(const Transmission<T>& t, std::size_t n, const T* omeg
 template <class T>
 void solve_inverse_from_points(const Transmission<T>& t, std::size_t n, const T* omega_e, const T* omega_o, Load load,
                                const T* target, const T* s_guess, const T* dp_guess, OperatingPoint<T>* out,
-                               const SolverOptions& o = {}) {
+                               const SolverOptions& o = {}, Fields fields = Fields::all) {
   o.validate();
   with_kernel(t, o, [&](const auto& k) {
-    for (std::size_t j = 0; j < n; ++j)
-      out[j] = k.inverse_linearised(omega_e[j], omega_o[j], load, target[j], s_guess[j], dp_guess[j]);
+    if (fields == Fields::design)
+      for (std::size_t j = 0; j < n; ++j)
+        out[j] = k.template inverse_linearised<Fields::design>(omega_e[j], omega_o[j], load, target[j], s_guess[j], dp_guess[j]);
+    else
+      for (std::size_t j = 0; j < n; ++j)
+        out[j] = k.inverse_linearised(omega_e[j], omega_o[j], load, target[j], s_guess[j], dp_guess[j]);
     return 0;
   });
 }

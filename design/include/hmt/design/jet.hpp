@@ -21,5 +21,6 @@ using Jet = ceres::Jet<double, kMaxFree>;
 namespace hmt {
 extern template void solve_inverse_from_points<design::Jet>(const Transmission<design::Jet>&, std::size_t, const design::Jet*,
                                                             const design::Jet*, Load, const design::Jet*, const design::Jet*,
-                                                            const design::Jet*, OperatingPoint<design::Jet>*, const SolverOptions&);
+                                                            const design::Jet*, OperatingPoint<design::Jet>*, const SolverOptions&,
+                                                            Fields);
 }  // namespace hmt
