@@ -123,6 +123,8 @@ void DutyEvaluator::solve(const Transmission<T>& t, const T& i_fr, const double*
 }
 
 template <class T> std::vector<OperatingPoint<T>> DutyEvaluator::solve_unique(const std::array<T, kParameters>& v) const {
+  // solve() in Jets starts from double solutions, which this does not have (run() makes them).
+  static_assert(!std::is_same_v<T, Jet>, "solve_unique solves in double");
   const Transmission<T> t = make_transmission<T>(p_.space, p_.base, v);
   std::vector<OperatingPoint<T>> ops(unique_.size());
   for (std::size_t b = 0; b < ops.size(); b += chunk<T>)

@@ -153,7 +153,7 @@ class DutyEvaluator final : public Evaluator {
   template <class T>
   void solve(const Transmission<T>& t, const T& i_fr, const double* s_from, const double* dp_from, std::size_t b,
              std::size_t e, OperatingPoint<T>* out) const;
-  // The distinct points (unique_) of the design with parameter values v.
+  // The distinct points (unique_) of the design with parameter values v (T not a Jet).
   template <class T> std::vector<OperatingPoint<T>> solve_unique(const std::array<T, kParameters>& v) const;
   // The engine speed, output speed and output torque of distinct points unique_[b, e) with
   // final drive i_fr.
