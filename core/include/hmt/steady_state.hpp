@@ -303,10 +303,10 @@ template <class Circuit, class B1, class B2, class P> struct SteadyStateKernel {
   // converge (typically a load beyond what the losses allow at that speed, or just past
   // lockup at high torque, where unit 1's Coulomb friction reverses as it passes standstill and
   // the speeds in that step are reached by no setting near lockup) the point has no numbers.
-  // (Until stop 21 the inverse solve retried from the guess mirrored to the other side of
-  // the schedule, then from fixed points, wherever Newton had converged outside it: near
-  // lockup half the points. The reflection made every such retry unnecessary, on the
-  // benchmark's and the tests' random transmissions, for every loss model.)
+  // No other starts are tried: with the reflection, none of the benchmark's points nor the
+  // tests' random transmissions (every loss model, with and without rounding) converges
+  // outside the schedule, where a retry from other starts was once needed for half the
+  // points near lockup. A solution outside it would be reported as eps_range.
   template <class V> detail::NewtonResult<V> inverse_solution(const V& w_e, const V& w_o, Load load, const V& target) const {
     return inverse_begin(w_e, w_o, load, target, 0);
   }
@@ -380,9 +380,8 @@ template <class Circuit, class B1, class B2, class P> struct SteadyStateKernel {
   // inside the schedule: its iterates are those of the unreflected solve, mirrored (the
   // Jacobian transforms with the variables, and s ∓ 4 is exact in floating point for
   // 2 ≤ |s| ≤ 4), so it converges at the same speed to the solution inside the schedule
-  // (before stop 21 it had found that solution by a second Newton solve from the guess
-  // mirrored to the other side of the schedule: near lockup half the points, 4–6 more
-  // iterations each).
+  // (instead of converging outside it and solving again from the mirrored guess: 4–6 more
+  // iterations for half the points near lockup).
   struct ScheduleReflection {
     template <class V> HMT_INLINE void operator()(V& s, V& p) const {
       const V two = num::constant<V>(2.0), four = num::constant<V>(4.0);
