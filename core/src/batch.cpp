@@ -150,18 +150,15 @@ template <class K> void solve_range(const K& k, const InverseView& in, PointTabl
     int slot = 0, l = 0;  // its staged packet and lane
     double x = 0, p = 0, iterations = 0;
   };
-  struct Queue {
-    std::array<Pending, kLanes> q;
-    int n = 0;
-  };
   std::vector<OperatingPoint<Lanes>> stage(streamed ? static_cast<std::size_t>(kStagedPackets) : 0);
-  Queue slow;
+  std::array<Pending, kLanes> slow;  // the queued lanes
+  int queued = 0;
   const int cap = std::min(kFirstIterations, k.options.max_iterations);
   const bool capped = cap < k.options.max_iterations;
   // Writes lane l of the queue's packet into its point's staged packet, or its row.
-  const auto write = [&](const Queue& q, const OperatingPoint<Lanes>& op) {
-    for (int l = 0; l < q.n; ++l) {
-      const Pending& x = q.q[std::size_t(l)];
+  const auto write = [&](const OperatingPoint<Lanes>& op) {
+    for (int l = 0; l < queued; ++l) {
+      const Pending& x = slow[std::size_t(l)];
       if (streamed)
         for_each_field([&](const char*, Lanes& to, const Lanes& v) { to.set(x.l, v[l]); }, stage[std::size_t(x.slot)], op);
       else
@@ -173,7 +170,7 @@ template <class K> void solve_range(const K& k, const InverseView& in, PointTabl
     Lanes w_e, w_o, target;
     Newton n;
     for (int l = 0; l < kLanes; ++l) {
-      const Pending& x = slow.q[std::size_t(std::min(l, slow.n - 1))];
+      const Pending& x = slow[std::size_t(std::min(l, queued - 1))];
       w_e.set(l, in.omega_e[x.i]);
       w_o.set(l, in.omega_o[x.i]);
       target.set(l, in.target[x.i]);
@@ -183,14 +180,14 @@ template <class K> void solve_range(const K& k, const InverseView& in, PointTabl
       n.converged.m[l] = 0;
     }
     k.inverse_resume(w_e, w_o, in.load, target, cap + 1, n);
-    write(slow, k.finish_inverse(w_e, w_o, n));
-    slow.n = 0;
+    write(k.finish_inverse(w_e, w_o, n));
+    queued = 0;
   };
   // Streamed: the staged packets (those with queued lanes) and their rows.
   std::array<std::pair<Index, Index>, kStagedPackets> staged_rows;
   int staged = 0;
   const auto flush = [&] {
-    if (slow.n > 0) resume();
+    if (queued > 0) resume();
     for (int j = 0; j < staged; ++j)
       store_lanes<true>(out, stage[std::size_t(j)], staged_rows[std::size_t(j)].first, staged_rows[std::size_t(j)].second);
     staged = 0;
@@ -219,8 +216,8 @@ template <class K> void solve_range(const K& k, const InverseView& in, PointTabl
     const int slot = streamed ? staged++ : 0;
     for (int l = 0; l < int(m); ++l) {
       if (!slow_lanes.m[l]) continue;
-      slow.q[std::size_t(slow.n++)] = {.i = i + l, .slot = slot, .l = l, .x = n.x[l], .p = n.p[l], .iterations = n.iterations[l]};
-      if (slow.n == kLanes) resume();
+      slow[std::size_t(queued++)] = {.i = i + l, .slot = slot, .l = l, .x = n.x[l], .p = n.p[l], .iterations = n.iterations[l]};
+      if (queued == kLanes) resume();
     }
   }
   flush();

@@ -83,9 +83,8 @@ template <class V> struct OperatingPoint {
 };
 
 // Which fields a solve fills: all, or (for a design's derivatives, where every field of a
-// Jet point costs seven doubles) those a duty evaluation takes — ω_e, ω_1, ω_2, ω_o, M_e,
-// M_o, ε_1, ε_2, s, Δp, P_in, the losses L_* and P_loss, status, iterations; the others
-// are then zero.
+// Jet point costs seven doubles) those a duty evaluation takes (for_each_design_field, and
+// ω_e, status, iterations); the others are then zero.
 enum class Fields { all, design };
 
 // Calls f(name, a.field, b.field...) for every field, in the order above.
@@ -100,6 +99,12 @@ template <class F, class... Ops> void for_each_field(F&& f, Ops&&... o) {
   HMT_FIELD(L_gear_1) HMT_FIELD(L_gear_2) HMT_FIELD(L_mech) HMT_FIELD(P_loss)
   HMT_FIELD(status) HMT_FIELD(iterations)
 #undef HMT_FIELD
+}
+// Calls f(field) for the fields of Fields::design besides ω_e, status and iterations.
+template <class V, class F> void for_each_design_field(F&& f, OperatingPoint<V>& o) {
+  for (V* x : {&o.omega_1, &o.omega_2, &o.omega_o, &o.M_e, &o.M_o, &o.eps_1, &o.eps_2, &o.s, &o.dp, &o.P_in, &o.L_leak_1,
+               &o.L_torque_1, &o.L_leak_2, &o.L_torque_2, &o.L_gear_1, &o.L_gear_2, &o.L_mech, &o.P_loss})
+    f(*x);
 }
 
 // The control law of the inverse solve.
@@ -489,10 +494,7 @@ template <class Circuit, class B1, class B2, class P> struct SteadyStateKernel {
     if constexpr (F == Fields::all) {
       for_each_field([&](const char*, V& f) { f = num::select(unsolved, nan, f); }, op);
     } else if (num::any(unsolved)) {
-      for (V* f : {&op.omega_1, &op.omega_2, &op.omega_o, &op.M_e, &op.M_o, &op.eps_1, &op.eps_2, &op.s, &op.dp, &op.P_in,
-                   &op.L_leak_1, &op.L_torque_1, &op.L_leak_2, &op.L_torque_2, &op.L_gear_1, &op.L_gear_2, &op.L_mech,
-                   &op.P_loss})
-        *f = num::select(unsolved, nan, *f);
+      for_each_design_field([&](V& f) { f = num::select(unsolved, nan, f); }, op);
     }
     op.omega_e = w_e;
     op.status = code;
