@@ -480,8 +480,9 @@ class MutedStdout {
 };
 
 int run_optimise(const OptimiseArgs& args) {
-  // Under mpirun every rank runs this on the same problem, sharing the starts and the tooth
-  // pairs (design::WorkShare: the same result as one process); rank 0 alone reports and writes.
+  // Under mpirun every rank runs this on the same problem, sharing the starts, the tooth pairs
+  // and a layout search's lattice (design::WorkShare: the same result as one process); rank 0
+  // alone reports and writes.
   const Ranks& ranks = Ranks::world();
   OptimiseArgs a = args;
   if (!ranks.root()) {
@@ -510,15 +511,7 @@ int run_optimise(const OptimiseArgs& args) {
   spec.max_evaluations = a.max_evaluations >= 0 ? a.max_evaluations : file.solver.max_evaluations;
   if (!a.quiet) spec.progress = [](const std::string& s) { std::cerr << "hmt optimise: " << s << "\n"; };
   spec.cancel = interrupt_flag();
-  if (ranks.size() > 1) {
-    // A layout search threads its own integer search over the lattice: rank 0 runs it alone.
-    if (file.layout) {
-      if (!ranks.root()) return 0;
-      std::cerr << "hmt optimise: a layout search runs on MPI rank 0 only\n";
-    } else {
-      spec.share = {ranks.rank(), ranks.size(), [&ranks](const std::string& mine) { return ranks.allgather(mine); }};
-    }
-  }
+  if (ranks.size() > 1) spec.share = {ranks.rank(), ranks.size(), [&ranks](const std::string& mine) { return ranks.allgather(mine); }};
   if (p0.cycle) return run_cycle_design(a, file, spec);
   if (file.layout) return run_layout_design(a, file, spec);
   // The base design is the machine as given (a planetary by teeth replaces its ratios).

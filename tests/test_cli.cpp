@@ -1201,7 +1201,7 @@ TEST_CASE("hmt sweep over 2 MPI ranks gives the same file as one process, and re
   CHECK(fs::exists(d / "thesis_output_coupled.csv"));
 }
 
-TEST_CASE("hmt optimise over 2 MPI ranks (starts, tooth pairs, Pareto points' starts) gives the result of one process", "[cli][optimise][mpi]") {
+TEST_CASE("hmt optimise over 2 MPI ranks (starts, tooth pairs, Pareto points' starts, layout lattices) gives the result of one process", "[cli][optimise][mpi]") {
   if (const std::string why = mpi_skip_reason(); !why.empty()) {
     WARN("skipped: " << why);
     return;
@@ -1211,10 +1211,10 @@ TEST_CASE("hmt optimise over 2 MPI ranks (starts, tooth pairs, Pareto points' st
     const char* args;
   };
   // Ipopt and the default NLopt strategy over 4 starts; the tooth search over its pairs (and
-  // the relaxation's starts); a Pareto front; a cycle design.
+  // the relaxation's starts); a Pareto front; a cycle design; a layout search's lattice.
   for (const Case& c : {Case{"thesis_output_coupled_design", "--starts 4"}, Case{"thesis_input_coupled_design", "--starts 3 --solver nlopt"},
                         Case{"thesis_output_coupled_teeth_design", "--starts 2"}, Case{"tractor_output_coupled_design", "--starts 2"},
-                        Case{"wheel_loader_cycle_design", "--starts 2"}}) {
+                        Case{"wheel_loader_cycle_design", "--starts 2"}, Case{"tractor_four_range_design", "--threads 1"}}) {
     INFO(c.problem << " " << c.args);
     const std::string problem = std::string(HMT_SOURCE_DIR) + "/problems/" + c.problem + ".toml";
     const fs::path one = temp_dir() / (std::string("mpi_opt1_") + c.problem), two = temp_dir() / (std::string("mpi_opt2_") + c.problem);
@@ -1229,9 +1229,11 @@ TEST_CASE("hmt optimise over 2 MPI ranks (starts, tooth pairs, Pareto points' st
     std::size_t printed = 0;  // rank 0 alone prints the record
     for (std::size_t at = r2.out.find("\"objective_kind\""); at != std::string::npos; at = r2.out.find("\"objective_kind\"", at + 1)) ++printed;
     CHECK(printed == 1);
-    a.erase("wall_s");
-    b.erase("wall_s");
-    CHECK(a == b);  // every start, pair and point, bit for bit (parsed doubles round-trip)
+    for (nlohmann::json* j : {&a, &b}) {
+      j->erase("wall_s");
+      if (j->contains("search")) (*j)["search"].erase("wall_s");  // a layout search's
+    }
+    CHECK(a == b);  // every start, pair, point and lattice point, bit for bit (parsed doubles round-trip)
     CHECK(!a["objective"].is_null());
   }
 }

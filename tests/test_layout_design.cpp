@@ -4,7 +4,10 @@
 #include <catch2/catch.hpp>
 
 #include <cmath>
+#include <condition_variable>
 #include <limits>
+#include <mutex>
+#include <thread>
 
 #include "hmt/design/layout_design.hpp"
 #include "hmt/io/design_problem.hpp"
@@ -119,6 +122,69 @@ TEST_CASE("The integer search finds the brute-force optimum of the MathWorks pro
   const design::LayoutSearchResult one = design::layout_search(p, spec, 1);
   CHECK(one.best.x == res.best.x);
   CHECK(one.best.objective == res.best.objective);
+}
+
+namespace {
+// WorkShare::allgather among `n` threads standing in for MPI ranks: each waits for all and
+// gets every message in rank order.
+class Rendezvous {
+ public:
+  explicit Rendezvous(int n) : got_(std::size_t(n)) {}
+  std::vector<std::string> allgather(int rank, const std::string& mine) {
+    std::unique_lock<std::mutex> l(m_);
+    got_[std::size_t(rank)] = mine;
+    if (++arrived_ == int(got_.size())) cv_.notify_all();
+    cv_.wait(l, [&] { return arrived_ == int(got_.size()); });
+    return got_;
+  }
+
+ private:
+  std::mutex m_;
+  std::condition_variable cv_;
+  std::vector<std::string> got_;
+  int arrived_ = 0;
+};
+}  // namespace
+
+TEST_CASE("The integer search shared over processes gives the result of one process", "[design][layout][mpi]") {
+  io::DesignFile f = mathworks();
+  REQUIRE(f.layout);
+  design::LayoutDesignProblem p = *f.layout;
+  for (auto& v : p.vars)
+    if (v.integer) {
+      v.var.lower = 27;
+      v.var.upper = 45;
+    }
+  design::SolverSpec spec;
+  spec.solver = design::SolverChoice::parse("nlopt:LD_SLSQP");
+  const design::LayoutSearchResult one = design::layout_search(p, spec, 1);
+  REQUIRE(one.combinations > 0);
+  // Three "processes" (an odd count against the lattice's strides), two threads each.
+  constexpr int kRanks = 3;
+  Rendezvous meet(kRanks);
+  std::vector<design::LayoutSearchResult> res(kRanks);
+  std::vector<std::thread> ranks;
+  for (int r = 0; r < kRanks; ++r)
+    ranks.emplace_back([&, r] {
+      design::SolverSpec s = spec;
+      s.share = {r, kRanks, [&meet, r](const std::string& mine) { return meet.allgather(r, mine); }};
+      res[std::size_t(r)] = design::layout_search(p, s, 2);
+    });
+  for (std::thread& t : ranks) t.join();
+  for (const design::LayoutSearchResult& x : res) {
+    CHECK(x.combinations == one.combinations);
+    CHECK(x.skipped == one.skipped);
+    CHECK(x.evaluations == one.evaluations);
+    CHECK(x.best.x == one.best.x);
+    CHECK(x.best.objective == one.best.objective);  // bit for bit
+    REQUIRE(x.top.size() == one.top.size());
+    for (std::size_t k = 0; k < x.top.size(); ++k) {
+      CHECK(x.top[k].x == one.top[k].x);
+      CHECK(x.top[k].objective == one.top[k].objective);
+    }
+    CHECK(x.run.x == one.run.x);
+    CHECK(x.guarantee == one.guarantee);
+  }
 }
 
 TEST_CASE("Layout-design gradients through the range analysis and the shift constraints equal central differences", "[design][layout][jet]") {

@@ -142,19 +142,20 @@ void Topology::validate() const {
     in_range(p.carrier, w + ": carrier");
     in_range(p.ring, w + ": ring");
     if (p.sun == p.carrier || p.sun == p.ring || p.carrier == p.ring) fail(w + ": sun, carrier and ring must be three members");
-    if (p.z_sun <= 0 || p.z_ring <= p.z_sun) fail(w + ": needs 0 < z_sun < z_ring");
-    if (p.planets < 1) fail(w + ": planets must be at least 1");
-    if (!(p.eta0 > 0 && p.eta0 <= 1)) fail(w + ": eta0 must be in (0, 1]");
     // Assembly: single planets need z_r − z_s even and (z_s + z_r)/N whole; double planets
     // (z_r − z_s)/N whole (equally spaced planet pairs).
-    if (!p.double_planet) {
-      if ((p.z_ring - p.z_sun) % 2 != 0) fail(w + ": z_ring − z_sun must be even (single planets)");
-      if ((p.z_sun + p.z_ring) % p.planets != 0)
+    switch (p.tooth_fault()) {
+      case TopoPlanetary::ToothFault::none: break;
+      case TopoPlanetary::ToothFault::order: fail(w + ": needs 0 < z_sun < z_ring");
+      case TopoPlanetary::ToothFault::planets: fail(w + ": planets must be at least 1");
+      case TopoPlanetary::ToothFault::odd_difference: fail(w + ": z_ring − z_sun must be even (single planets)");
+      case TopoPlanetary::ToothFault::spacing:
         fail(w + ": z_sun + z_ring = " + std::to_string(p.z_sun + p.z_ring) + " is not a multiple of planets = " + std::to_string(p.planets) +
              ": the planets cannot be assembled equally spaced");
-    } else if ((p.z_ring - p.z_sun) % p.planets != 0) {
-      fail(w + ": z_ring − z_sun is not a multiple of planets (double planets cannot be assembled)");
+      case TopoPlanetary::ToothFault::double_spacing:
+        fail(w + ": z_ring − z_sun is not a multiple of planets (double planets cannot be assembled)");
     }
+    if (!(p.eta0 > 0 && p.eta0 <= 1)) fail(w + ": eta0 must be in (0, 1]");
   }
   for (const TopoGear& g : gears) {
     const std::string w = "topology.gear '" + g.name + "'";

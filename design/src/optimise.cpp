@@ -11,6 +11,7 @@
 #include <stdexcept>
 
 #include <IpIpoptApplication.hpp>
+#include "wire.hpp"
 #include <IpTNLP.hpp>
 #include <fmt/format.h>
 
@@ -675,55 +676,7 @@ struct StartOutcome {
   std::string error_message;
 };
 
-// Bytes of outcomes for WorkShare::allgather: doubles bit for bit, so that every process
-// merges exactly what the others found.
-class Writer {
- public:
-  template <class T> void put(const T& v) {
-    static_assert(std::is_trivially_copyable_v<T>);
-    out.append(reinterpret_cast<const char*>(&v), sizeof v);
-  }
-  void put(const std::string& v) {
-    put(std::uint64_t(v.size()));
-    out += v;
-  }
-  void put(const std::vector<double>& v) {
-    put(std::uint64_t(v.size()));
-    out.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(double));
-  }
-  std::string out;
-};
-class Reader {
- public:
-  explicit Reader(const std::string& s) : s_(s) {}
-  bool done() const { return at_ == s_.size(); }
-  template <class T> T get() {
-    T v;
-    take(&v, sizeof v);
-    return v;
-  }
-  std::string get_string() {
-    std::string v(std::size_t(get<std::uint64_t>()), '\0');
-    take(v.data(), v.size());
-    return v;
-  }
-  std::vector<double> get_vector() {
-    std::vector<double> v(std::size_t(get<std::uint64_t>()));
-    take(v.data(), v.size() * sizeof(double));
-    return v;
-  }
-
- private:
-  void take(void* p, std::size_t n) {
-    if (n > s_.size() - at_) throw std::runtime_error("optimise: a process sent a truncated start outcome");
-    std::memcpy(p, s_.data() + at_, n);
-    at_ += n;
-  }
-  const std::string& s_;
-  std::size_t at_ = 0;
-};
-
-void write(Writer& w, const StartOutcome& o) {
+void write(wire::Writer& w, const StartOutcome& o) {
   w.put(std::int32_t(o.sr.start));
   w.put(std::int32_t(o.sr.status));
   w.put(o.sr.message);
@@ -752,7 +705,7 @@ void write(Writer& w, const StartOutcome& o) {
   w.put(o.error_message);
 }
 
-StartOutcome read(Reader& r) {
+StartOutcome read(wire::Reader& r) {
   StartOutcome o;
   o.sr.start = r.get<std::int32_t>();
   o.sr.status = RunStatus(r.get<std::int32_t>());
@@ -792,7 +745,7 @@ StartOutcome read(Reader& r) {
 template <class Run> std::vector<StartOutcome> run_starts(std::size_t n, const WorkShare& share, Run&& run) {
   const bool shared = share.shared();
   const std::size_t first = shared ? std::size_t(share.rank) : 0, step = shared ? std::size_t(share.size) : 1;
-  Writer w;
+  wire::Writer w;
   std::vector<StartOutcome> mine;
   for (std::size_t k = first; k < n; k += step) {
     mine.push_back(run(k));
@@ -802,7 +755,7 @@ template <class Run> std::vector<StartOutcome> run_starts(std::size_t n, const W
   std::vector<std::optional<StartOutcome>> by_start(n);
   if (shared)
     for (const std::string& bytes : share.allgather(w.out)) {
-      Reader r(bytes);
+      wire::Reader r(bytes, "optimise");
       while (!r.done()) {
         StartOutcome o = read(r);
         if (o.sr.start < 0 || std::size_t(o.sr.start) >= n) throw std::runtime_error("optimise: a process sent an unknown start");
@@ -1216,7 +1169,7 @@ ToothResult optimise_teeth(const DesignProblem& p, const SolverSpec& spec, int c
   const bool shared = spec.share.shared();
   const std::size_t first = shared ? std::size_t(spec.share.rank) : 0, step = shared ? std::size_t(spec.share.size) : 1;
   std::vector<std::optional<ToothCandidate>> by_pair(pick.size());
-  Writer w;
+  wire::Writer w;
   for (std::size_t i = first; i < pick.size(); i += step) {
     runs[i] = solve_pair(i);
     const double objective = runs[i]->is_success() ? runs[i]->eval.objective : std::numeric_limits<double>::quiet_NaN();
@@ -1230,7 +1183,7 @@ ToothResult optimise_teeth(const DesignProblem& p, const SolverSpec& spec, int c
   }
   if (shared)
     for (const std::string& bytes : spec.share.allgather(w.out)) {
-      Reader r(bytes);
+      wire::Reader r(bytes, "optimise_teeth");
       while (!r.done()) {
         const std::uint64_t i = r.get<std::uint64_t>();
         const RunStatus st = RunStatus(r.get<std::int32_t>());

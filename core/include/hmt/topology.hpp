@@ -33,6 +33,21 @@ struct TopoPlanetary {
   bool double_planet = false;
   double eta0 = 1.0;  // stationary (carrier-fixed) mesh efficiency
   double i0() const { return (double_planet ? 1.0 : -1.0) * double(z_ring) / double(z_sun); }
+  // Why these tooth counts cannot be built with `planets` equally spaced planets (or planet
+  // pairs), the conditions Topology::validate names; none when they can. Cheap: a lattice
+  // search screens every point with it.
+  enum class ToothFault { none, order, planets, odd_difference, spacing, double_spacing };
+  ToothFault tooth_fault() const {
+    if (z_sun <= 0 || z_ring <= z_sun) return ToothFault::order;
+    if (planets < 1) return ToothFault::planets;
+    if (!double_planet) {
+      if ((z_ring - z_sun) % 2 != 0) return ToothFault::odd_difference;
+      if ((z_sun + z_ring) % planets != 0) return ToothFault::spacing;
+    } else if ((z_ring - z_sun) % planets != 0) {
+      return ToothFault::double_spacing;
+    }
+    return ToothFault::none;
+  }
 };
 struct TopoGear {
   std::string name;

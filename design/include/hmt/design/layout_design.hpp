@@ -135,7 +135,8 @@ struct LayoutSearchResult {
 // Every assembling combination of the integer variables, in parallel over `threads`; for
 // each the continuous ones by `spec` (from their starts). Without integer variables a single
 // run. The result does not depend on the thread count. Ipopt runs on one thread (MUMPS is not
-// thread-safe).
+// thread-safe). Under spec.share the processes take every size-th lattice point and exchange
+// their outcomes: each returns the result of one process, bit for bit.
 LayoutSearchResult layout_search(const LayoutDesignProblem& p, const SolverSpec& spec, int threads = 1, int keep = 10);
 
 }  // namespace hmt::design
