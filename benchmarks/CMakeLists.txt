@@ -38,3 +38,9 @@ target_compile_definitions(sweep PRIVATE HMT_PROBLEMS_DIR="${PROJECT_SOURCE_DIR}
 if(HMT_BUILD_TESTS)
   add_test(NAME benchmark_sweep_check COMMAND sweep --check)
 endif()
+
+# Preloaded into an Ipopt run, counts and times MUMPS's calls (mumps_calls.cpp).
+if(CMAKE_SYSTEM_NAME STREQUAL "Linux")
+  add_library(mumps_calls MODULE mumps_calls.cpp)
+  target_link_libraries(mumps_calls PRIVATE ${CMAKE_DL_LIBS})
+endif()

@@ -1,5 +1,5 @@
 // benchmarks/optimise: every shipped design problem (problems/*_design.toml) with each
-// solver — objective, status, evaluations and wall time — and the rate of whole-duty
+// solver — objective, status, evaluations, wall time and its part in the model — and the rate of whole-duty
 // objective evaluations (double, and with Jet gradients).
 //
 //   optimise [--problems DIR] [--check] [--solver NAME] [--rates | --no-rates]
@@ -52,8 +52,10 @@ int run(int argc, char** argv) {
       : check         ? std::vector<std::string>{"ipopt", "nlopt"}
             : std::vector<std::string>{"ipopt", "nlopt", "nlopt:LD_SLSQP", "nlopt:LD_MMA", "nlopt:LN_COBYLA", "nlopt:LN_BOBYQA", "nlopt:GN_ISRES"};
   std::printf("hmtkit optimise benchmark: each problem with its own starts and seed; wall time of the whole run\n");
-  std::printf("(tooth-count problems: relaxation plus six tooth pairs; evaluations are those of the winning pair's run)\n\n");
-  std::printf("%-36s %-18s %-16s %12s %8s %8s %9s\n", "problem", "solver", "status", "objective", "evals", "grads", "wall s");
+  std::printf("(model s: of the wall time, inside the model; the rest is the solver's own work.\n"
+              " tooth-count problems: relaxation plus six tooth pairs; evaluations and model time are the winning pair's run's)\n\n");
+  std::printf("%-36s %-18s %-16s %12s %8s %8s %9s %9s\n", "problem", "solver", "status", "objective", "evals", "grads", "wall s",
+              "model s");
   bool ok = true;
   struct Rate {
     std::string name;
@@ -80,8 +82,8 @@ int run(int argc, char** argv) {
       } else {
         r = design::optimise(ev, p.space, spec);
       }
-      std::printf("%-36s %-18s %-16s %12.6g %8d %8d %9.3f\n", f.stem().string().c_str(), s.c_str(), design::to_string(r.status),
-                  r.eval.objective, r.evaluations, r.gradient_evaluations, r.wall_s);
+      std::printf("%-36s %-18s %-16s %12.6g %8d %8d %9.3f %9.3f\n", f.stem().string().c_str(), s.c_str(), design::to_string(r.status),
+                  r.eval.objective, r.evaluations, r.gradient_evaluations, r.wall_s, r.evaluator_s);
       if ((s == "ipopt" || s == "nlopt") && !r.is_success()) ok = false;
     }
     if (no_rates) continue;

@@ -189,6 +189,7 @@ nlohmann::json optimum_json(const OptimiseArgs& a, const design::DesignProblem& 
   j["seed"] = spec.seed;
   j["best_start"] = r.best_start;
   j["wall_s"] = r.wall_s;
+  j["evaluator_s"] = r.evaluator_s;  // of wall_s, inside the model
   return j;
 }
 
@@ -277,8 +278,9 @@ int run_cycle_design(const OptimiseArgs& a, const io::DesignFile& file, const de
   if (!json_path) return kExitFailure;
   const int code = exit_code(r, false, false);
   if (const std::optional<int> end = report_head(a, p, r, j, code)) return *end;
-  std::cout << fmt::format("  runs       {} start{}, best from start {}; {} cycle runs + {} with gradients, {:.3f} s\n",
-                           spec.starts, spec.starts > 1 ? "s" : "", r.best_start, r.evaluations, r.gradient_evaluations, r.wall_s);
+  std::cout << fmt::format("  runs       {} start{}, best from start {}; {} cycle runs + {} with gradients, {:.3f} s ({:.3f} s in the model)\n",
+                           spec.starts, spec.starts > 1 ? "s" : "", r.best_start, r.evaluations, r.gradient_evaluations, r.wall_s,
+                           r.evaluator_s);
   std::cout << fmt::format("  cycle      {:.1f} s at a {:.3g} s step\n\n", p.cycle->cycle.t_end, p.cycle->options.integrator.step);
   std::cout << fmt::format("  {:<40} {:>12} {:>12}\n", "", "base", "optimum");
   for (std::size_t k = 0; k < names.size(); ++k) {
@@ -636,8 +638,9 @@ int run_optimise(const OptimiseArgs& args) {
   const int code = exit_code(r, pareto.status == design::RunStatus::interrupted,
                              pareto.status == design::RunStatus::evaluation_error);
   if (const std::optional<int> end = report_head(a, p, r, j, code)) return *end;
-  std::cout << fmt::format("  runs       {} start{}, best from start {}; {} evaluations + {} with gradients, {:.3f} s\n\n",
-                           spec.starts, spec.starts > 1 ? "s" : "", r.best_start, r.evaluations, r.gradient_evaluations, r.wall_s);
+  std::cout << fmt::format("  runs       {} start{}, best from start {}; {} evaluations + {} with gradients, {:.3f} s ({:.3f} s in the model)\n\n",
+                           spec.starts, spec.starts > 1 ? "s" : "", r.best_start, r.evaluations, r.gradient_evaluations, r.wall_s,
+                           r.evaluator_s);
   const char* what = p.objective == design::Objective::loss ? "duty-weighted loss [kW]"
                      : p.objective == design::Objective::size ? "installed size V_1 + V_2 [cm³/rev]"
                                                               : "loss [kW] + weight × size";

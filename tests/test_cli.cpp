@@ -460,8 +460,10 @@ TEST_CASE("hmt optimise writes the JSON contract, and Ipopt and NLopt agree", "[
     REQUIRE(r.code == 0);
     const nlohmann::json j = nlohmann::json::parse(r.out);
     for (const char* key : {"status", "solver", "objective", "baseline_objective", "design", "constraints", "evaluations",
-                            "gradient_evaluations", "wall_s"})
+                            "gradient_evaluations", "wall_s", "evaluator_s"})
       CHECK(j.contains(key));
+    CHECK(j["evaluator_s"].get<double>() > 0);
+    CHECK(j["evaluator_s"].get<double>() <= j["wall_s"].get<double>());
     CHECK(j["status"] == "success");
     CHECK(j["design"].contains("lockup_ratio"));
     CHECK(j["design"].contains("motor_displacement_cm3"));
@@ -704,7 +706,8 @@ TEST_CASE("The same input and thread count give byte-identical CSV and JSON", "[
                       out.string());
     REQUIRE(o.code == 0);
     nlohmann::json j = nlohmann::json::parse(o.out);
-    j.erase("wall_s");  // the one field that is a measurement of the machine
+    j.erase("wall_s");  // the two fields that are measurements of the machine
+    j.erase("evaluator_s");
     opt[k] = j.dump();
     const std::string map = std::string(HMT_SHARED_DATA_DIR) + "/efficiency-maps/a6vm28_4q_map.csv";
     if (fs::exists(map)) {
@@ -1231,6 +1234,7 @@ TEST_CASE("hmt optimise over 2 MPI ranks (starts, tooth pairs, Pareto points' st
     CHECK(printed == 1);
     for (nlohmann::json* j : {&a, &b}) {
       j->erase("wall_s");
+      j->erase("evaluator_s");
       if (j->contains("search")) (*j)["search"].erase("wall_s");  // a layout search's
     }
     CHECK(a == b);  // every start, pair, point and lattice point, bit for bit (parsed doubles round-trip)

@@ -32,6 +32,13 @@ struct Stop {};
 // The evaluator in z-space, counting calls and remembering the best feasible point. After
 // the evaluator throws (or the run is cancelled) it is never called again: every further
 // eval() throws Stop.
+// Adds the time since `from` to `to` when it goes out of scope (an evaluation that throws too).
+struct Timed {
+  double& to;
+  Clock::time_point from;
+  ~Timed() { to += std::chrono::duration<double>(Clock::now() - from).count(); }
+};
+
 class Scaled {
  public:
   // The solvers see the evaluator's distinct constraints only (Evaluator::distinct_constraints).
@@ -54,6 +61,7 @@ class Scaled {
     }
     const std::vector<double> x = x_of(z);
     Evaluation e;
+    const Timed timed{eval_s, Clock::now()};
     try {
       e = ev_.evaluate(x.data(), derivatives);
     } catch (...) {
@@ -111,6 +119,7 @@ class Scaled {
   int evaluations = 0, gradient_evaluations = 0;
   int counted = 0;     // calls before these counts began (for messages)
   int in_start = -1;   // the start a shared run counts from zero (for messages)
+  double eval_s = 0;   // wall time inside the evaluator, this process's
   double best_f = std::numeric_limits<double>::infinity();
   std::vector<double> best_z;
   std::exception_ptr error;
@@ -987,6 +996,7 @@ RunResult optimise(const Evaluator& ev, const FreeVariables& space, const Solver
       res.starts.push_back(sr);
     }
     res.wall_s = std::chrono::duration<double>(Clock::now() - t0).count();
+    res.evaluator_s = f.eval_s;
     return res;
   }
   // A global search may have passed a better feasible point than where it stopped.
@@ -1012,6 +1022,7 @@ RunResult optimise(const Evaluator& ev, const FreeVariables& space, const Solver
   else if (best.a.max_evaluations) res.status = RunStatus::max_evaluations;
   else res.status = RunStatus::solver_failure;
   res.wall_s = std::chrono::duration<double>(Clock::now() - t0).count();
+  res.evaluator_s = f.eval_s;
   return res;
 }
 
@@ -1154,6 +1165,7 @@ ToothResult optimise_teeth(const DesignProblem& p, const SolverSpec& spec, int c
           r.gradient_evaluations += warm_run.gradient_evaluations;
           r.iterations += warm_run.iterations;
           r.wall_s += warm_run.wall_s;
+          r.evaluator_s += warm_run.evaluator_s;
         }
       } else {
         r = optimise(ev, q.space, s2);

@@ -354,6 +354,7 @@ py::dict optimise_design(const PyDesign& d, const std::string& solver, int start
   }
   out["evaluations"] = r.evaluations;
   out["wall_s"] = r.wall_s;
+  out["evaluator_s"] = r.evaluator_s;
   return out;
 }
 

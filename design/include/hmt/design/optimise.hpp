@@ -132,6 +132,9 @@ struct RunResult {
   int evaluations = 0, gradient_evaluations = 0, iterations = 0;
   int best_start = 0;
   double wall_s = 0;
+  // Of wall_s, the time inside the evaluator (this process's, under SolverSpec::share): the
+  // rest is the solver's own work and the run's bookkeeping.
+  double evaluator_s = 0;
 };
 
 // Throws OptionError for invalid options (SolverSpec::validate), std::invalid_argument for a
