@@ -97,6 +97,47 @@ TEST_CASE("Batch inverse evaluation equals the scalar loop to round-off", "[batc
   require_same(batch, scalar, 1e-9);
 }
 
+TEST_CASE("A design's points in lanes (solve_inverse_points_in_lanes, solve_inverse_guesses) equal the scalar solves", "[batch]") {
+  const bool oc = GENERATE(true, false);
+  // Every remainder of a packet: lanes from six points (five or fewer go one by one).
+  const std::size_t n = GENERATE(1, 5, 6, 7, 8, 13, 14, 21);
+  Rng r(530 + n + 100 * oc);
+  const Transmission<double> t = random_transmission(r, oc, LossKind::pourmovahed, true);
+  std::vector<double> w_e(n), w_o(n), M_o(n);
+  for (std::size_t j = 0; j < n; ++j) {
+    w_e[j] = r.uniform(1500, 2200) * units::rpm;
+    w_o[j] = r.uniform(0.05, 0.9) * w_e[j];
+    M_o[j] = r.uniform(-600, 900);
+  }
+  if (n > 4) M_o[4] = 1e7;  // beyond what the design carries: an unsolved point among solved ones
+  std::vector<OperatingPoint<double>> lanes(n), scalar(n);
+  solve_inverse_points_in_lanes(t, n, w_e.data(), w_o.data(), Load::output_torque, M_o.data(), lanes.data());
+  solve_inverse_points(t, n, w_e.data(), w_o.data(), Load::output_torque, M_o.data(), scalar.data());
+  std::vector<double> s(n), dp(n);
+  const bool all = solve_inverse_guesses(t, n, w_e.data(), w_o.data(), Load::output_torque, M_o.data(), s.data(), dp.data());
+  bool every = true;
+  for (std::size_t j = 0; j < n; ++j) {
+    INFO("point " << j << " of " << n);
+    const bool solved = !(int(scalar[j].status) & status::unsolved);
+    every = every && solved;
+    CHECK(lanes[j].status == scalar[j].status);
+    for_each_field(
+        [&](const char* name, double x, double y) {
+          INFO("field " << name);
+          if (std::string(name) == "iterations") CHECK(std::abs(x - y) <= 1.0);
+          else if (std::isnan(x) || std::isnan(y)) CHECK((std::isnan(x) && std::isnan(y)));
+          else CHECK(std::abs(x - y) <= 1e-9 * std::max(1.0, std::max(std::abs(x), std::abs(y))));
+        },
+        lanes[j], scalar[j]);
+    if (solved) {
+      CHECK(std::abs(s[j] - scalar[j].s) <= 1e-9);
+      CHECK(std::abs(dp[j] - scalar[j].dp) <= 1e-9 * std::max(1.0, std::abs(scalar[j].dp)));
+    }
+  }
+  CHECK(all == every);
+  if (n > 4) CHECK(!all);
+}
+
 TEST_CASE("A batch beyond the caches (streamed stores) equals the scalar loop", "[batch]") {
   Rng r(450);
   const Transmission<double> t = random_transmission(r, true, LossKind::pourmovahed, true);

@@ -117,6 +117,8 @@ void DutyEvaluator::solve(const Transmission<T>& t, const T& i_fr, const double*
     }
     solve_inverse_from_points<T>(t, np, w_e.data(), w_o.data(), Load::output_torque, M_o.data(), s0.data(), p0.data(), out,
                                  options_, Fields::design);
+  } else if constexpr (std::is_same_v<T, double>) {
+    solve_inverse_points_in_lanes(t, np, w_e.data(), w_o.data(), Load::output_torque, M_o.data(), out, options_);
   } else {
     solve_inverse_points<T>(t, np, w_e.data(), w_o.data(), Load::output_torque, M_o.data(), out, options_);
   }
