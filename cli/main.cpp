@@ -52,8 +52,8 @@ int main(int argc, char** argv) {
     return hmt::cli::kExitBadInput;
   }
   // Under mpirun: `hmt sweep` splits its designs over the ranks, `hmt optimise` its starts,
-  // tooth pairs and layout lattices; any other command runs on rank 0 alone (the others wait), so that files are
-  // written once.
+  // tooth pairs and layout lattices; any other command runs on rank 0 alone (the others
+  // wait), so that files are written once.
   hmt::cli::Ranks& ranks = hmt::cli::Ranks::world();
   const std::string command = app.get_subcommands().empty() ? "" : app.get_subcommands().front()->get_name();
   if (ranks.size() > 1 && command != "sweep" && command != "optimise" && command != "optimize") {

@@ -278,7 +278,8 @@ int run_cycle_design(const OptimiseArgs& a, const io::DesignFile& file, const de
   if (!json_path) return kExitFailure;
   const int code = exit_code(r, false, false);
   if (const std::optional<int> end = report_head(a, p, r, j, code)) return *end;
-  std::cout << fmt::format("  runs       {} start{}, best from start {}; {} cycle runs + {} with gradients, {:.3f} s ({:.3f} s in the model)\n",
+  std::cout << fmt::format("  runs       {} start{}, best from start {}; {} cycle runs + {} with gradients, "
+                           "{:.3f} s ({:.3f} s in the model)\n",
                            spec.starts, spec.starts > 1 ? "s" : "", r.best_start, r.evaluations, r.gradient_evaluations, r.wall_s,
                            r.evaluator_s);
   std::cout << fmt::format("  cycle      {:.1f} s at a {:.3g} s step\n\n", p.cycle->cycle.t_end, p.cycle->options.integrator.step);
@@ -513,7 +514,8 @@ int run_optimise(const OptimiseArgs& args) {
   spec.max_evaluations = a.max_evaluations >= 0 ? a.max_evaluations : file.solver.max_evaluations;
   if (!a.quiet) spec.progress = [](const std::string& s) { std::cerr << "hmt optimise: " << s << "\n"; };
   spec.cancel = interrupt_flag();
-  if (ranks.size() > 1) spec.share = {ranks.rank(), ranks.size(), [&ranks](const std::string& mine) { return ranks.allgather(mine); }};
+  if (ranks.size() > 1)
+    spec.share = {ranks.rank(), ranks.size(), [&ranks](const std::string& mine) { return ranks.allgather(mine); }};
   if (p0.cycle) return run_cycle_design(a, file, spec);
   if (file.layout) return run_layout_design(a, file, spec);
   // The base design is the machine as given (a planetary by teeth replaces its ratios).
@@ -638,7 +640,8 @@ int run_optimise(const OptimiseArgs& args) {
   const int code = exit_code(r, pareto.status == design::RunStatus::interrupted,
                              pareto.status == design::RunStatus::evaluation_error);
   if (const std::optional<int> end = report_head(a, p, r, j, code)) return *end;
-  std::cout << fmt::format("  runs       {} start{}, best from start {}; {} evaluations + {} with gradients, {:.3f} s ({:.3f} s in the model)\n\n",
+  std::cout << fmt::format("  runs       {} start{}, best from start {}; {} evaluations + {} with gradients, "
+                           "{:.3f} s ({:.3f} s in the model)\n\n",
                            spec.starts, spec.starts > 1 ? "s" : "", r.best_start, r.evaluations, r.gradient_evaluations, r.wall_s,
                            r.evaluator_s);
   const char* what = p.objective == design::Objective::loss ? "duty-weighted loss [kW]"

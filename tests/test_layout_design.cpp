@@ -19,6 +19,25 @@ namespace {
 
 io::DesignFile mathworks() { return io::load_design_problem(std::string(HMT_SOURCE_DIR) + "/problems/mathworks_cvt_design.toml"); }
 
+// The MathWorks layout with its four suns on lower…upper (multiples of 3).
+design::LayoutDesignProblem mathworks_lattice(double lower, double upper) {
+  io::DesignFile f = mathworks();
+  REQUIRE(f.layout);
+  design::LayoutDesignProblem p = *f.layout;
+  for (auto& v : p.vars)
+    if (v.integer) {
+      v.var.lower = lower;
+      v.var.upper = upper;
+    }
+  return p;
+}
+
+design::SolverSpec slsqp() {
+  design::SolverSpec spec;
+  spec.solver = design::SolverChoice::parse("nlopt:LD_SLSQP");
+  return spec;
+}
+
 // The MathWorks objective for suns z[4] and motor/sun-1 ratio k, by hand: with the engine at 1
 // and sun 1 at s every output is affine in s (test_topology.cpp derives them); the points
 // are range 1 at rest, the crossings of consecutive ranges, range 4 at the top target; the
@@ -75,17 +94,9 @@ Hand hand_optimum(const int z[4], const std::vector<double>& R_t, const std::vec
 }  // namespace
 
 TEST_CASE("The integer search finds the brute-force optimum of the MathWorks problem on a small lattice", "[design][layout]") {
-  io::DesignFile f = mathworks();
-  REQUIRE(f.layout);
-  design::LayoutDesignProblem p = *f.layout;
   // Suns 27…51 (multiples of 3), all four: 9^4 lattice points.
-  for (auto& v : p.vars)
-    if (v.integer) {
-      v.var.lower = 27;
-      v.var.upper = 51;
-    }
-  design::SolverSpec spec;
-  spec.solver = design::SolverChoice::parse("nlopt:LD_SLSQP");
+  const design::LayoutDesignProblem p = mathworks_lattice(27, 51);
+  const design::SolverSpec spec = slsqp();
   const design::LayoutSearchResult res = design::layout_search(p, spec, 2);
   // Brute force: every assembling combination (z_ring − z_sun even: odd suns; (z + 99) % 3 = 0).
   double best = std::numeric_limits<double>::infinity(), best_k = 0;
@@ -147,16 +158,8 @@ class Rendezvous {
 }  // namespace
 
 TEST_CASE("The integer search shared over processes gives the result of one process", "[design][layout][mpi]") {
-  io::DesignFile f = mathworks();
-  REQUIRE(f.layout);
-  design::LayoutDesignProblem p = *f.layout;
-  for (auto& v : p.vars)
-    if (v.integer) {
-      v.var.lower = 27;
-      v.var.upper = 45;
-    }
-  design::SolverSpec spec;
-  spec.solver = design::SolverChoice::parse("nlopt:LD_SLSQP");
+  const design::LayoutDesignProblem p = mathworks_lattice(27, 45);
+  const design::SolverSpec spec = slsqp();
   const design::LayoutSearchResult one = design::layout_search(p, spec, 1);
   REQUIRE(one.combinations > 0);
   // Three "processes" (an odd count against the lattice's strides), two threads each.

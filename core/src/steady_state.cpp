@@ -27,22 +27,37 @@ Lanes lanes_of(const double* a, std::size_t j, std::size_t m) {
   for (int l = 0; l < kLanes; ++l) v.set(l, a[j + std::min<std::size_t>(std::size_t(l), m - 1)]);
   return v;
 }
+// Lane l of a packet's result (a single point's is itself).
+double lane(double v, std::size_t) { return v; }
+double lane(const Lanes& v, std::size_t l) { return v[int(l)]; }
+bool lane(bool b, std::size_t) { return b; }
+bool lane(const num::mask_t<Lanes>& b, std::size_t l) { return b.m[l]; }
+
+// f(omega_e, omega_o, target, j, m) for points [j, j + m): packet by packet in the lanes, and
+// point by point (doubles, m = 1) where the last packet has fewer than min_lanes points.
+template <class F>
+void by_packets(std::size_t n, std::size_t min_lanes, const double* omega_e, const double* omega_o, const double* target, F&& f) {
+  for (std::size_t j = 0; j < n; j += kLanes) {
+    const std::size_t m = std::min<std::size_t>(kLanes, n - j);
+    if (m < min_lanes) {
+      for (std::size_t l = j; l < n; ++l) f(omega_e[l], omega_o[l], target[l], l, std::size_t(1));
+      return;
+    }
+    f(lanes_of(omega_e, j, m), lanes_of(omega_o, j, m), lanes_of(target, j, m), j, m);
+  }
+}
 }  // namespace
 
 void solve_inverse_points_in_lanes(const Transmission<double>& t, std::size_t n, const double* omega_e, const double* omega_o,
                                    Load load, const double* target, OperatingPoint<double>* out, const SolverOptions& o) {
   o.validate();
   with_kernel(t, o, [&](const auto& k) {
-    for (std::size_t j = 0; j < n; j += kLanes) {
-      const std::size_t m = std::min<std::size_t>(kLanes, n - j);
-      if (m < kMinLanes) {
-        for (std::size_t l = j; l < n; ++l) out[l] = k.inverse(omega_e[l], omega_o[l], load, target[l]);
-        break;
-      }
-      const OperatingPoint<Lanes> op = k.inverse(lanes_of(omega_e, j, m), lanes_of(omega_o, j, m), load, lanes_of(target, j, m));
+    const auto solve = [&](const auto& w_e, const auto& w_o, const auto& tg, std::size_t j, std::size_t m) {
+      const auto op = k.inverse(w_e, w_o, load, tg);
       for (std::size_t l = 0; l < m; ++l)
-        for_each_field([l](const char*, double& to, const Lanes& v) { to = v[int(l)]; }, out[j + l], op);
-    }
+        for_each_field([l](const char*, double& to, const auto& v) { to = lane(v, l); }, out[j + l], op);
+    };
+    by_packets(n, kMinLanes, omega_e, omega_o, target, solve);
     return 0;
   });
 }
@@ -52,26 +67,15 @@ bool solve_inverse_guesses(const Transmission<double>& t, std::size_t n, const d
   o.validate();
   return with_kernel(t, o, [&](const auto& k) {
     bool all = true;
-    for (std::size_t j = 0; j < n; j += kLanes) {
-      const std::size_t m = std::min<std::size_t>(kLanes, n - j);
-      if (m < kMinLanesNewton) {
-        for (std::size_t l = j; l < n; ++l) {
-          const detail::NewtonResult<double> r = k.inverse_solution(omega_e[l], omega_o[l], load, target[l]);
-          s[l] = r.x;
-          dp[l] = r.p;
-          all = all && r.converged && std::isfinite(r.x) && std::isfinite(r.p);
-        }
-        break;
-      }
-      const detail::NewtonResult<Lanes> r =
-          k.inverse_solution(lanes_of(omega_e, j, m), lanes_of(omega_o, j, m), load, lanes_of(target, j, m));
+    const auto solve = [&](const auto& w_e, const auto& w_o, const auto& tg, std::size_t j, std::size_t m) {
+      const auto r = k.inverse_solution(w_e, w_o, load, tg);
       for (std::size_t l = 0; l < m; ++l) {
-        const int q = int(l);
-        s[j + l] = r.x[q];
-        dp[j + l] = r.p[q];
-        all = all && r.converged.m[q] && std::isfinite(r.x[q]) && std::isfinite(r.p[q]);
+        s[j + l] = lane(r.x, l);
+        dp[j + l] = lane(r.p, l);
+        all = all && lane(r.converged, l) && std::isfinite(s[j + l]) && std::isfinite(dp[j + l]);
       }
-    }
+    };
+    by_packets(n, kMinLanesNewton, omega_e, omega_o, target, solve);
     return all;
   });
 }

@@ -505,7 +505,8 @@ LayoutSearchResult layout_search(const LayoutDesignProblem& p, const SolverSpec&
       wire::Reader r(all[from], "layout_search");
       while (!r.done()) {
         const std::uint64_t i = r.get<std::uint64_t>();
-        if (i >= total || !assembles[std::size_t(i)]) throw std::runtime_error("layout_search: a process sent a lattice point that does not assemble");
+        if (i >= total || !assembles[std::size_t(i)])
+          throw std::runtime_error("layout_search: a process sent a lattice point that does not assemble");
         Outcome& o = out[std::size_t(i)];
         o.ran = true;
         o.assembles = r.get<std::uint8_t>() != 0;

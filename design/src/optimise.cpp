@@ -11,7 +11,6 @@
 #include <stdexcept>
 
 #include <IpIpoptApplication.hpp>
-#include "wire.hpp"
 #include <IpTNLP.hpp>
 #include <fmt/format.h>
 
@@ -19,6 +18,7 @@
 #include <nlopt.hpp>
 
 #include "hmt/options.hpp"
+#include "wire.hpp"
 
 namespace hmt::design {
 namespace {
@@ -29,9 +29,6 @@ using Clock = std::chrono::steady_clock;
 // once the evaluator has thrown or the run was cancelled; never leaves this file.
 struct Stop {};
 
-// The evaluator in z-space, counting calls and remembering the best feasible point. After
-// the evaluator throws (or the run is cancelled) it is never called again: every further
-// eval() throws Stop.
 // Adds the time since `from` to `to` when it goes out of scope (an evaluation that throws too).
 struct Timed {
   double& to;
@@ -39,6 +36,9 @@ struct Timed {
   ~Timed() { to += std::chrono::duration<double>(Clock::now() - from).count(); }
 };
 
+// The evaluator in z-space, counting calls and remembering the best feasible point. After
+// the evaluator throws (or the run is cancelled) it is never called again: every further
+// eval() throws Stop.
 class Scaled {
  public:
   // The solvers see the evaluator's distinct constraints only (Evaluator::distinct_constraints).
@@ -1007,7 +1007,10 @@ RunResult optimise(const Evaluator& ev, const FreeVariables& space, const Solver
   }
   const std::vector<double> z = best.a.z.empty() ? (f.best_z.empty() ? starts[0] : f.best_z) : best.a.z;
   res.x = space.from_unit(z);
-  res.eval = ev.evaluate(res.x.data(), false);
+  {
+    const Timed timed{f.eval_s, Clock::now()};
+    res.eval = ev.evaluate(res.x.data(), false);
+  }
   res.constraints = constraint_report(ev, res.eval);
   const bool feasible = res.eval.feasible();
   if (!feasible) {

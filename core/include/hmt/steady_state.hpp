@@ -607,9 +607,10 @@ void solve_inverse_points_in_lanes(const Transmission<double>& t, std::size_t n,
                                    Load load, const double* target, OperatingPoint<double>* out, const SolverOptions& o = {});
 
 // The converged (s, Δp) of inverse solves at n points, as solve_inverse_points_in_lanes finds
-// them (in lanes from seven points a packet), without the operating points: a design gradient's double pre-solve, whose one Newton
-// step in Jets computes those (the finish was a tenth of a value evaluation). False where a
-// point did not converge to finite numbers (it would be unsolved); s and dp are then unusable.
+// them (to round-off; in lanes from seven points a packet), without the operating points: a
+// design gradient's double pre-solve, whose one Newton step in Jets computes those (the
+// finish was a tenth of a value evaluation). False where a point did not converge to finite
+// numbers (it would be unsolved); s and dp are then unusable.
 bool solve_inverse_guesses(const Transmission<double>& t, std::size_t n, const double* omega_e, const double* omega_o,
                            Load load, const double* target, double* s, double* dp, const SolverOptions& o = {});
 
