@@ -156,7 +156,7 @@ int main(int argc, char** argv) {
   const auto max_diff = [](const CycleTotals<double>& a, const CycleTotals<double>& b) {
     double m = 0;
     for (int k = 0; k < kQuadratures; ++k)
-      if (k != energy::distance && k != energy::fuel) m = std::max(m, std::abs(a.E[k] - b.E[k]));
+      if (is_energy(k)) m = std::max(m, std::abs(a.E[k] - b.E[k]));
     return m / std::abs(b.E[energy::engine]);
   };
   for (const io::CycleProblem& cp : loaded) {

@@ -786,9 +786,34 @@ TEST_CASE("hmt simulate runs the shipped cycle problems: JSON totals with the co
       sum += v.get<double>();
     }
     CHECK(std::abs(sum - t["E_loss_J"].get<double>()) < 1e-9 * t["E_engine_J"].get<double>());
+    // The new totals: path length and net displacement, the brakes against the drive, the
+    // energy driven back into the engine, and the step error estimate.
+    CHECK(t["distance_m"].get<double>() >= std::abs(t["net_distance_m"].get<double>()) - 1e-9);
+    CHECK(t["E_brake_driving_J"].get<double>() >= 0);
+    CHECK(t["E_brake_driving_J"].get<double>() <= t["losses"]["brakes"].get<double>() + 1e-6);
+    CHECK(t["E_engine_back_J"].get<double>() >= 0);
+    REQUIRE(t["step_error_estimate"].is_number());
+    CHECK(t["step_error_estimate"].get<double>() < 1e-3);
     if (trace) {
-      for (const char* f : {"trace_distance_m", "speed_error_rms_kmh", "speed_error_max_kmh"}) CHECK(t.contains(f));
+      for (const char* f : {"trace_distance_m", "speed_error_rms_kmh", "speed_error_max_kmh", "speed_error_rms_following_kmh",
+                            "rollback_m", "limited"})
+        CHECK(t.contains(f));
       CHECK(t["speed_error_rms_kmh"].get<double>() < 2.0);  // the driver follows every shipped trace
+      // The driver's aims (issue 24): no brakes against the drive (≤ 1 % of the brake energy;
+      // the loader, whose brakes take under 1 % of its engine energy at its stops, ≤ 1 % of
+      // that), the speed error where no limit holds, and the path within 1 % of the trace's
+      // where the machine is limited for under 5 % of the time.
+      const double brakes = t["losses"]["brakes"].get<double>(), bd = t["E_brake_driving_J"].get<double>();
+      if (name_s == "wheel_loader_short_loading") CHECK(bd <= 0.01 * t["E_engine_J"].get<double>());
+      else CHECK(bd <= 0.01 * brakes);
+      CHECK(t["speed_error_rms_following_kmh"].get<double>() <= 0.5);
+      double limited = 0;
+      for (const auto& [k, v] : t["limited"].items())
+        if (k != "lagging") limited = std::max(limited, v.get<double>());
+      const double path = t["distance_m"].get<double>(), trace_path = t["trace_distance_m"].get<double>();
+      if (limited < 0.05 && name_s != "wheel_loader_short_loading") CHECK(std::abs(path / trace_path - 1) <= 0.01);
+      else CHECK(std::abs(path / trace_path - 1) <= 0.05);
+      CHECK(t["rollback_m"].get<double>() <= 0.05);  // every shipped trace's brakes hold its machine
     }
     const std::string csv = read(out / (std::string(name) + ".csv"));
     CHECK(csv.substr(0, csv.find('\n')).find("v_kmh") != std::string::npos);

@@ -123,8 +123,10 @@ TEST_CASE("Held inputs settle to the steady solver's operating point", "[dynamic
   const double dp = last(r, "dp_bar") * units::bar;
   SolverOptions so;
   so.sign_smoothing = s.smoothing;
-  // The output torque the wheel needs: F·r/i_fr (no rolling resistance, no final-drive loss).
-  const double M_o = F * s.vehicle.wheel_radius / s.vehicle.final_drive;
+  // The output torque the wheel needs: F·r/i_fr (no rolling resistance, no final-drive loss),
+  // the load against the motion by the vehicle's smoothed sign of v.
+  const double v = last(r, "v_kmh") * units::kmh;
+  const double M_o = F * s.vehicle.sign(v) * s.vehicle.wheel_radius / s.vehicle.final_drive;
   const OperatingPoint<double> op = solve_forward(s.transmission, w_e, e1, e2, Load::output_torque, M_o, so);
   REQUIRE(op.status == status::ok);
   CHECK_THAT(w_o, WithinRel(op.omega_o, 1e-6));

@@ -128,12 +128,16 @@ void WorkCycle::validate() const {
   for (double w : schedules.engine_speed.y) require_positive("cycle.engine speed schedule", w);
   require_option(std::isfinite(v_start), "cycle.v_start", v_start, "must be finite");
   if (trace) trace->speed.validate("speed trace");
-  require_nonnegative("driver.k_p", driver.k_p);
+  require_positive("driver.k_p", driver.k_p);
   require_nonnegative("driver.k_i", driver.k_i);
   require_positive("driver.t_antiwindup", driver.t_antiwindup);
   require_in("driver.s_min", driver.s_min, -2.0, 2.0);
   require_nonnegative("driver.k_brake", driver.k_brake);
   require_nonnegative("driver.brake_tolerance", driver.brake_tolerance);
+  require_option(std::isfinite(driver.overspeed) && driver.overspeed > 0.0 && driver.overspeed <= 1.0, "driver.overspeed",
+                 driver.overspeed, "must be in (0, 1]");
+  require_positive("driver.hold_speed", driver.hold_speed);
+  require_in("driver.preview", driver.preview, 0.0, 10.0);
 }
 
 void IntegratorOptions::validate() const {
@@ -173,9 +177,16 @@ const char* energy_name(int k) {
                                 "wheel_friction", "brakes",          "tyre_slip",      "rolling",
                                 "aero",           "vehicle_viscous", "work_load",      "work_draft",
                                 "work_grade",     "trans_in",        "trans_back",     "trans_out",
-                                "fuel",           "distance"};
+                                "fuel",           "distance",        "engine_back",    "brake_driving",
+                                "net_distance"};
   static_assert(sizeof(names) / sizeof(names[0]) == kQuadratures);
   return k >= 0 && k < kQuadratures ? names[k] : "?";
+}
+
+const char* limit_name(int k) {
+  static const char* names[] = {"engine_full_load", "relief_valve", "settings_travel", "unit_overspeed"};
+  static_assert(sizeof(names) / sizeof(names[0]) == kLimits);
+  return k >= 0 && k < kLimits ? names[k] : "?";
 }
 
 std::vector<SeriesColumn> series_columns() {

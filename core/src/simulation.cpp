@@ -14,6 +14,8 @@ template <class P> void PowertrainSpec<P>::validate() const {
                  "the dynamic model needs a sign width > 0 [rad/s]");
   require_option(std::isfinite(smoothing.dp) && smoothing.dp > 0, "smoothing.dp", smoothing.dp,
                  "the dynamic model needs a sign width > 0 [Pa]");
+  require_option(std::isfinite(smoothing.mesh) && smoothing.mesh > 0, "smoothing.mesh", smoothing.mesh,
+                 "the dynamic model needs a mesh direction width > 0 [rad/s]");
 }
 template struct PowertrainSpec<double>;
 

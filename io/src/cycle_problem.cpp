@@ -221,6 +221,7 @@ void read_hydraulics(TableReader r, CycleProblem& p) {
   actuator("pump_actuator_time_s", "pump_actuator_rate_per_s", p.spec.actuator_1);
   actuator("motor_actuator_time_s", "motor_actuator_rate_per_s", p.spec.actuator_2);
   p.spec.smoothing.omega = r.optional_positive("sign_width_rpm").value_or(1.0) * units::rpm;
+  p.spec.smoothing.mesh = p.spec.smoothing.omega;
   p.spec.smoothing.dp = r.optional_positive("sign_width_bar").value_or(0.01) * units::bar;
   r.done();
 }
@@ -245,6 +246,7 @@ void read_simulation(TableReader r, CycleProblem& p, bool has_trace) {
   const long long halvings = r.integer("max_halvings", 12);
   if (halvings < 0 || halvings > 30) r.fail("max_halvings", "must be 0 to 30");
   i.max_halvings = int(halvings);
+  p.error_estimate = r.boolean("error_estimate", true);
   const std::string start = r.choice("start", {"rest", "steady"}, "rest");
   p.cycle.start = start == "rest" ? WorkCycle::Start::at_rest : WorkCycle::Start::steady;
   p.cycle.v_start = nonnegative(r, "v_start_kmh", 0.0) * units::kmh;
@@ -269,10 +271,15 @@ void read_cycle(TableReader r, CycleProblem& p) {
     if (r.has("driver")) {
       TableReader d = r.table("driver");
       Driver& g = p.cycle.driver;
-      g.k_p = nonnegative(d, "k_p_per_kmh", g.k_p * units::kmh) / units::kmh;
+      g.k_p = d.optional_positive("k_p_per_kmh").value_or(g.k_p * units::kmh) / units::kmh;
       g.k_i = nonnegative(d, "k_i_per_km", g.k_i * 1e3) / 1e3;
       g.brake_tolerance = nonnegative(d, "brake_tolerance_kmh", g.brake_tolerance / units::kmh) * units::kmh;
       g.k_brake = nonnegative(d, "k_brake_per_kmh", g.k_brake * units::kmh) / units::kmh;
+      g.overspeed = d.optional_positive("engine_overspeed_pct").value_or(g.overspeed * 100.0) / 100.0;
+      if (g.overspeed > 1.0) d.fail("engine_overspeed_pct", "must be at most 100");
+      g.hold_speed = d.optional_positive("hold_speed_kmh").value_or(g.hold_speed / units::kmh) * units::kmh;
+      g.preview = nonnegative(d, "preview_s", g.preview);
+      if (g.preview > 10.0) d.fail("preview_s", "must be at most 10 s");
       if (d.boolean("reverse", false)) g.s_min = -2.0;
       d.done();
     }

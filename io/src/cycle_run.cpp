@@ -13,11 +13,21 @@ namespace hmt::io {
 
 CycleRun run_cycle(const CycleProblem& p, std::function<void(double)> progress, const std::atomic<bool>* cancel) {
   SimulationOptions o = p.options;
-  o.progress = std::move(progress);
   o.cancel = cancel;
   const auto t0 = std::chrono::steady_clock::now();
-  CycleRun run{simulate(p.spec, p.cycle, o), 0.0};
+  const double share = p.error_estimate ? 2.0 / 3.0 : 1.0;  // the second run takes half the steps
+  if (progress) o.progress = [&](double f) { progress(f * share); };
+  CycleRun run{simulate(p.spec, p.cycle, o), 0.0, std::nullopt};
   run.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (p.error_estimate && run.result.ok()) {
+    SimulationOptions o2 = o;
+    o2.integrator.step *= 2.0;
+    o2.output_interval = 0.0;
+    if (progress) o2.progress = [&](double f) { progress(share + f * (1.0 - share)); };
+    const SimulationResult<double> coarse = simulate(p.spec, p.cycle, o2);
+    const double E = run.result.totals.E[energy::engine];
+    if (coarse.ok() && E > 0) run.step_error_estimate = std::abs(E - coarse.totals.E[energy::engine]) / 3.0 / E;
+  }
   return run;
 }
 
@@ -54,12 +64,22 @@ nlohmann::json totals_json(const CycleProblem& p, const CycleRun& run) {
   j["delta_hydraulic_J"] = T.hydraulic_end - T.hydraulic_start;
   j["energy_balance_residual_J"] = T.residual;
   j["energy_balance_error"] = T.E[energy::engine] > 0 ? T.residual / T.E[energy::engine] : 0.0;
+  j["step_error_estimate"] = number_or_null(run.step_error_estimate.value_or(std::numeric_limits<double>::quiet_NaN()));
   j["eta_cycle"] = T.eta_cycle;
+  j["E_brake_driving_J"] = T.E[energy::brake_driving];
+  j["E_engine_back_J"] = T.E[energy::engine_back];
   j["distance_m"] = T.E[energy::distance];
+  j["net_distance_m"] = T.E[energy::net_distance];
   if (p.cycle.trace) {
     j["trace_distance_m"] = T.trace_distance;
     j["speed_error_rms_kmh"] = T.t_end > 0 ? std::sqrt(std::max(T.speed_error_sq, 0.0) / T.t_end) / units::kmh : 0.0;
     j["speed_error_max_kmh"] = T.speed_error_max / units::kmh;
+    j["speed_error_rms_following_kmh"] = T.free_time > 0 ? std::sqrt(T.free_error_sq / T.free_time) / units::kmh : 0.0;
+    j["rollback_m"] = T.rollback;
+    nlohmann::json lim = nlohmann::json::object();
+    lim["lagging"] = T.t_end > 0 ? T.lag_time / T.t_end : 0.0;
+    for (int k = 0; k < kLimits; ++k) lim[limit_name(k)] = T.t_end > 0 ? T.limited_time[k] / T.t_end : 0.0;
+    j["limited"] = lim;
   }
   j["dp_max_bar"] = T.dp_max / units::bar;
   j["relief_flow_max_Lmin"] = T.relief_flow_max / units::lpm;
@@ -116,15 +136,37 @@ std::string cycle_summary(const CycleProblem& p, const CycleRun& run) {
                    (T.kinetic_end - T.kinetic_start) / 1e3, (T.hydraulic_end - T.hydraulic_start) / 1e3,
                    (T.E[energy::work_load] + T.E[energy::work_draft] + T.E[energy::work_grade]) / 1e3, T.loss_total / 1e3,
                    T.residual, E > 0 ? T.residual / E : 0.0);
+  o << fmt::format("  accuracy step error of E_engine {} (twice the step, Richardson); the audit's residual measures the "
+                   "model's consistency, not this\n",
+                   run.step_error_estimate ? fmt::format("≈ {:.1e}", *run.step_error_estimate) : std::string("-"));
+  o << fmt::format("  brakes   {:.1f} kJ, of which {:.2f} kJ while the transmission drove; {:.1f} kJ driven back into the engine\n",
+                   T.E[energy::brakes] / 1e3, T.E[energy::brake_driving] / 1e3, T.E[energy::engine_back] / 1e3);
   o << fmt::format("  peaks    |Δp| {:.1f} bar, pump {:.0f} rpm, motor {:.0f} rpm, relief {:.2f} L/min; engine ≥ {:.0f} rpm\n",
                    T.dp_max / units::bar, T.omega_1_max / units::rpm, T.omega_2_max / units::rpm,
                    T.relief_flow_max / units::lpm, T.omega_e_min / units::rpm);
-  o << fmt::format("  distance {:.1f} m", T.E[energy::distance]);
+  o << fmt::format("  distance {:.1f} m (net {:.1f} m)", T.E[energy::distance], T.E[energy::net_distance]);
   if (p.cycle.trace)
-    o << fmt::format(" (trace {:.1f} m); speed error RMS {:.2f} km/h, max {:.2f} km/h", T.trace_distance,
+    o << fmt::format("; trace {:.1f} m; speed error RMS {:.2f} km/h, max {:.2f} km/h", T.trace_distance,
                      T.t_end > 0 ? std::sqrt(std::max(T.speed_error_sq, 0.0) / T.t_end) / units::kmh : 0.0,
                      T.speed_error_max / units::kmh);
   o << "\n";
+  if (p.cycle.trace && T.t_end > 0) {
+    if (T.rollback > 0.01) o << fmt::format("  rollback {:.2f} m against the trace's direction (the brakes could not hold)\n", T.rollback);
+    if (T.lag_time > 0) {
+      int top = 0;
+      for (int k = 1; k < kLimits; ++k)
+        if (T.limited_time[k] > T.limited_time[top]) top = k;
+      std::string causes;
+      for (int k = 0; k < kLimits; ++k)
+        if (T.limited_time[k] > 0) causes += fmt::format("{}{} {:.1f} %", causes.empty() ? "" : ", ", limit_name(k), 100 * T.limited_time[k] / T.t_end);
+      if (T.limited_time[top] > 0)
+        o << fmt::format("  warning  the machine lagged the trace by > {:.1f} km/h for {:.1f} % of the time, mostly limited by {} ({})\n",
+                         kLagThreshold / units::kmh, 100 * T.lag_time / T.t_end, limit_name(top), causes);
+      else
+        o << fmt::format("  lag      {:.1f} % of the time > {:.1f} km/h behind the trace, with no limit reached (the driver's response)\n",
+                         100 * T.lag_time / T.t_end, kLagThreshold / units::kmh);
+    }
+  }
   if (!run.result.message.empty()) o << "  note     " << run.result.message << "\n";
   return o.str();
 }

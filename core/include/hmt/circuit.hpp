@@ -66,12 +66,25 @@ template <class V> HMT_INLINE num::mask_t<V> forward_flow(const V& T, const V& o
   return num::mask_or(num::ge(V(T * omega), num::constant<V>(0.0)),
                       num::le(V(num::abs(omega)), num::constant<V>(kStandstillSpeed)));
 }
-// Torque delivered out of the path when T_in is delivered into it.
-template <class V, class P> HMT_INLINE V mesh_out(const V& T_in, const V& omega, const P& eta) {
+// Torque delivered out of the path when T_in is delivered into it. With a width w > 0 the
+// direction is smoothed in ω (SignSmoothing::mesh): with c = (1/η + η)/2, d = (1/η − η)/2,
+//   T_out = c·T − d·|T|·σ(ω),  T_in = c·T + d·|T|·σ(ω),  σ(ω) = ω/√(ω² + w²),
+// the exact law where |ω| ≫ w, continuous through ω = 0 (and through T = 0 at any ω).
+template <class V, class P> HMT_INLINE V mesh_out(const V& T_in, const V& omega, const P& eta, double width = 0.0) {
+  if (width > 0.0) {
+    const V sigma = V(omega / num::sqrt(V(omega * omega + width * width)));
+    const P c = P(0.5 * P(1.0 / eta + eta)), d = P(0.5 * P(1.0 / eta - eta));
+    return V(c * T_in - d * V(num::abs(T_in) * sigma));
+  }
   return num::select(forward_flow(T_in, omega), V(T_in * eta), V(T_in / eta));
 }
 // Torque that must be delivered into the path for T_out to come out.
-template <class V, class P> HMT_INLINE V mesh_in(const V& T_out, const V& omega, const P& eta) {
+template <class V, class P> HMT_INLINE V mesh_in(const V& T_out, const V& omega, const P& eta, double width = 0.0) {
+  if (width > 0.0) {
+    const V sigma = V(omega / num::sqrt(V(omega * omega + width * width)));
+    const P c = P(0.5 * P(1.0 / eta + eta)), d = P(0.5 * P(1.0 / eta - eta));
+    return V(c * T_out + d * V(num::abs(T_out) * sigma));
+  }
   return num::select(forward_flow(T_out, omega), V(T_out / eta), V(T_out * eta));
 }
 
@@ -128,12 +141,13 @@ template <class V> struct CircuitState {
 // Torques of the output-coupled planetary: it takes k_p·M_A from the engine and
 // delivers M_A toward unit 1 and k_mp·M_A toward the output (virtual work, §1).
 template <class P, class V>
-HMT_INLINE void assemble_torques(const OutputCoupled<P>& c, const V& w_e, const V& w_o, CircuitState<V>& s) {
-  const V M_A = mesh_in(s.unit_1.M, s.omega_1, c.eta.eta_1);
+HMT_INLINE void assemble_torques(const OutputCoupled<P>& c, const V& w_e, const V& w_o, CircuitState<V>& s,
+                                 double mesh_width = 0.0) {
+  const V M_A = mesh_in(s.unit_1.M, s.omega_1, c.eta.eta_1, mesh_width);
   const V mech_in = c.k_mp * M_A;
-  const V mech_out = mesh_out(mech_in, w_o, c.eta.eta_mech);
+  const V mech_out = mesh_out(mech_in, w_o, c.eta.eta_mech, mesh_width);
   const V hyd_in = s.unit_2.M / c.k_hm;
-  const V hyd_out = mesh_out(hyd_in, w_o, c.eta.eta_2);
+  const V hyd_out = mesh_out(hyd_in, w_o, c.eta.eta_2, mesh_width);
   s.M_e = c.k_p * M_A;
   s.M_o = mech_out + hyd_out;
   s.L_gear_1 = (M_A - s.unit_1.M) * s.omega_1;
@@ -145,13 +159,14 @@ HMT_INLINE void assemble_torques(const OutputCoupled<P>& c, const V& w_e, const 
 // the planetary delivers M_o' when its unit-2 member takes k_hm·M_o' and its
 // engine member k_m·M_o'.
 template <class P, class V>
-HMT_INLINE void assemble_torques(const InputCoupled<P>& c, const V& w_e, const V& w_o, CircuitState<V>& s) {
+HMT_INLINE void assemble_torques(const InputCoupled<P>& c, const V& w_e, const V& w_o, CircuitState<V>& s,
+                                 double mesh_width = 0.0) {
   const V e1_out = c.k_p * s.unit_1.M;
-  const V e1_in = mesh_in(e1_out, w_e, c.eta.eta_1);
-  const V ring = mesh_out(s.unit_2.M, s.omega_2, c.eta.eta_2);
+  const V e1_in = mesh_in(e1_out, w_e, c.eta.eta_1, mesh_width);
+  const V ring = mesh_out(s.unit_2.M, s.omega_2, c.eta.eta_2, mesh_width);
   const V M_o = ring / c.k_hm;
   const V mech_out = c.k_m * M_o;
-  const V mech_in = mesh_in(mech_out, w_e, c.eta.eta_mech);
+  const V mech_in = mesh_in(mech_out, w_e, c.eta.eta_mech, mesh_width);
   s.M_e = e1_in + mech_in;
   s.M_o = M_o;
   s.L_gear_1 = (e1_in - e1_out) * w_e;
@@ -172,7 +187,7 @@ HMT_INLINE CircuitState<V> circuit_state(const Circuit& c, const B1& loss_1, con
   s.omega_2 = w.omega_2;
   s.unit_1 = unit_state<UnitRole::primary>(loss_1, D_1, eps_1, w.omega_1, dp, smooth);
   s.unit_2 = unit_state<UnitRole::secondary>(loss_2, D_2, eps_2, w.omega_2, dp, smooth);
-  assemble_torques(c, w_e, w_o, s);
+  assemble_torques(c, w_e, w_o, s, smooth.mesh);
   return s;
 }
 

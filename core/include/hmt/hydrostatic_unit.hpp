@@ -44,6 +44,11 @@ template <UnitRole role, class E, class V> HMT_INLINE num::mask_t<V> is_pumping(
 struct SignSmoothing {
   double omega = 0.0;
   double dp = 0.0;
+  // Width [rad/s] of the smoothed direction of power flow in the gear meshes (circuit.hpp
+  // mesh_out, mesh_in); 0: exact. The dynamic model smooths it: a mesh that carries a load
+  // through zero speed (a vehicle starting on a grade) would otherwise switch between η
+  // and 1/η at ω = 0, a jump no implicit step can cross.
+  double mesh = 0.0;
   bool operator==(const SignSmoothing&) const = default;
 };
 //

@@ -14,8 +14,13 @@
 //   M·dq/dt = (T_engine − M_acc − M_e,  M_o − M_load)
 // where M_e, M_o are the torques the circuit takes and delivers at (ω_e, ω_o, ε, Δp) with
 // its gear paths' efficiencies by the direction of power flow (circuit_state), and M_load
-// the torque the final drive needs to hold the wheel's loads. Inertial torques pass the
-// gears without mesh loss: the mesh losses act on the load torques, as in the steady model.
+// the torque the final drive takes from the output shaft. Inside the transmission the
+// inertial torques pass the gears without mesh loss, as in the steady model; the final drive
+// loses on the whole torque it carries: M_load = mesh_in(T_wheel/i_fr + J_d·dω_o/dt), J_d
+// the inertia beyond it (wheels, and the vehicle's mass when rolling) at output speed, so the
+// output row of M·dq/dt = G is solved with the final drive's efficiency by the direction of
+// the torque it carries (one linear solve per branch; the branch follows from the sign of
+// that torque at the root, the equation being monotone in dω_o/dt).
 // Loop pressure, actuators, governor: hydraulic_loop.hpp, engine.hpp.
 //
 // Energy: every loss and every external work is a rate (kQuadratures) integrated with the
@@ -56,7 +61,10 @@ enum : int {
   trans_back,      // ∫ max(−M_o·ω_o, 0)  into the transmission from the wheels
   trans_out,       // ∫ max(M_o·ω_o, 0)   out of the transmission to the final drive
   fuel,            // [kg]
-  distance,        // ∫ v [m]
+  distance,        // ∫ |v|: path length [m]
+  engine_back,     // ∫ max(−M_e·ω_e, 0): driven back into the engine by the transmission
+  brake_driving,   // ∫ brake power while the transmission's output power M_o·ω_o is positive
+  net_distance,    // ∫ v: net displacement [m]
   count
 };
 }
@@ -65,6 +73,10 @@ inline constexpr int kQuadratures = energy::count;
 const char* energy_name(int k);
 inline constexpr int kFirstLoss = energy::engine_motoring, kLastLoss = energy::vehicle_viscous;
 inline constexpr bool is_transmission_loss(int k) { return k >= energy::pump_leakage && k <= energy::relief_valve; }
+// Whether entry k is an energy [J] (fuel is a mass, the distances are lengths).
+inline constexpr bool is_energy(int k) {
+  return k != energy::fuel && k != energy::distance && k != energy::net_distance;
+}
 
 // Inertias besides the engine's [kg·m²]. Planetary members are reduced with the thesis
 // layout (circuit.hpp member_speeds: sun on the engine, carrier to the output, ring geared
@@ -86,6 +98,7 @@ template <class V> struct Commands {
   V grade;         // tan θ (rise over run)
   V brake;         // fraction of the brake torque, [0, 1]
   V driver_rate;   // dz_v/dt of the driver's integral (0 without a driver)
+  V travel;        // how far the driver's setting is clipped at the end of its travel (0 without a driver)
 };
 
 // Everything the powertrain shows at one instant, for the time series.
@@ -108,9 +121,13 @@ template <class Circuit, class B1, class B2, class P> struct Powertrain {
   LoopDynamics loop;
   double bulk_modulus;
   Actuator actuator_1, actuator_2;
-  SignSmoothing smoothing{0.1, 1e3};  // unit friction and leakage signs: 0.1 rad/s, 0.01 bar
-  // Reduced mass matrix entries M_ee, M_eo, M_oo (set by reduce()).
+  SignSmoothing smoothing{0.1, 1e3, 0.1};  // unit friction and leakage signs: 0.1 rad/s, 0.01 bar; meshes 0.1 rad/s
+  P max_speed_1 = num::constant<P>(std::numeric_limits<double>::infinity());  // the units' rated |ω| [rad/s]
+  P max_speed_2 = num::constant<P>(std::numeric_limits<double>::infinity());
+  // Reduced mass matrix entries M_ee, M_eo, M_oo (set by reduce()); m_od the part of M_oo
+  // beyond the final drive (J_d), m_os = M_oo − J_d − M_eo²/M_ee the output's own Schur complement.
   P m_ee{}, m_eo{}, m_oo{};
+  P m_od{}, m_os{};
 
   // Reduces the inertias onto (ω_e, ω_o) (call after setting the parameters).
   void reduce();
@@ -139,20 +156,32 @@ template <class Circuit, class B1, class B2, class P> struct Powertrain {
     const double i_fr = vehicle.final_drive, r_w = vehicle.wheel_radius;
     const V w_w = V(w_o / i_fr);
     const V v_r = V(w_w * r_w);
-    const RoadForces<V> road = road_forces(v, c.grade);
-    const V F_resist = road.total(c.load_force);
+    const RoadForces<V> road = road_forces(v, c.grade, c.load_force);
+    const V F_resist = road.total();
     const WheelTorques<V> wheel = wheel_torques(v_r, w_w, c.brake);
     V F_t;
     if (vehicle.tyre.slip) F_t = vehicle.tyre_force(v_r, v);
     else F_t = F_resist;  // rolling without slip: the tyre carries the resistances, inertia is in M
     const V T_wheel = V(F_t * r_w + wheel.friction + wheel.brake);  // torque the wheel shaft must be supplied
-    const V M_load = mesh_in(V(T_wheel / i_fr), w_o, vehicle.final_drive_efficiency);
 
-    // Shaft accelerations: M·dq/dt = G.
-    const V G_e = V(T_e - M_acc - st.M_e), G_o = V(st.M_o - M_load);
-    const P det = m_ee * m_oo - m_eo * m_eo;
-    const V dw_e = V(V(m_oo * G_e - m_eo * G_o) / det);
-    const V dw_o = V(V(m_ee * G_o - m_eo * G_e) / det);
+    // Shaft accelerations, M·dq/dt = G with the final drive's loss on the torque T_d =
+    // T_wheel/i_fr + J_d·dω_o/dt it carries, M_load = mesh_in(T_d) = k·T_d (smoothed in ω_o
+    // as the transmission's meshes; k = c ± d·σ(ω_o) by the sign of T_d, both > 0): with
+    // R = M_o − M_eo·G_e/M_ee the output row m_os·dω_o = R − k·T_d is monotone in dω_o, and
+    // T_d > 0 at its root where R·J_d + m_os·T_0 > 0.
+    const double eta_fd = vehicle.final_drive_efficiency;
+    const V G_e = V(T_e - M_acc - st.M_e);
+    const V T_0 = V(T_wheel / i_fr);
+    const V R = V(st.M_o - V(m_eo * G_e) / m_ee);
+    const double c_fd = 0.5 * (1.0 / eta_fd + eta_fd), d_fd = 0.5 * (1.0 / eta_fd - eta_fd);
+    const double w_fd = smoothing.mesh > 0.0 ? smoothing.mesh : kStandstillSpeed;
+    const V sigma_fd = V(w_o / num::sqrt(V(w_o * w_o + w_fd * w_fd)));
+    const V k_fd = num::select(num::gt(V(V(R * m_od) + V(m_os * T_0)), zero), V(c_fd + d_fd * sigma_fd),
+                               V(c_fd - d_fd * sigma_fd));
+    const V dw_o = V(V(R - k_fd * T_0) / V(m_os + k_fd * m_od));
+    const V T_d = V(T_0 + m_od * dw_o);
+    const V M_load = V(k_fd * T_d);
+    const V dw_e = V(V(G_e - m_eo * dw_o) / m_ee);
     dx[state::omega_e] = dw_e;
     dx[state::omega_o] = dw_o;
     if (vehicle.tyre.slip) dx[state::v] = V(V(F_t - F_resist) / vehicle.mass);
@@ -179,21 +208,24 @@ template <class Circuit, class B1, class B2, class P> struct Powertrain {
       dq[energy::gear_2] = st.L_gear_2;
       dq[energy::mech_path] = st.L_mech;
       dq[energy::relief_valve] = V(Q_r * dp);
-      dq[energy::final_drive] = V(V(M_load - T_wheel / i_fr) * w_o);
+      dq[energy::final_drive] = V(V(M_load - T_d) * w_o);
       dq[energy::wheel_friction] = V(wheel.friction * w_w);
       dq[energy::brakes] = V(wheel.brake * w_w);
       dq[energy::tyre_slip] = vehicle.tyre.slip ? V(F_t * V(v_r - v)) : zero;
       dq[energy::rolling] = V(road.rolling * v);
       dq[energy::aero] = V(road.aero * v);
       dq[energy::vehicle_viscous] = V(road.viscous * v);
-      dq[energy::work_load] = V(c.load_force * v);
+      dq[energy::work_load] = V(road.load * v);
       dq[energy::work_draft] = V(road.draft * v);
       dq[energy::work_grade] = V(road.grade * v);
       dq[energy::trans_in] = num::max(P_in, zero);
       dq[energy::trans_back] = num::max(V(-P_out), zero);
       dq[energy::trans_out] = num::max(P_out, zero);
       dq[energy::fuel] = engine.fuel_rate(w_e, T_e);
-      dq[energy::distance] = v;
+      dq[energy::distance] = num::abs(v);
+      dq[energy::engine_back] = num::max(V(-P_in), zero);
+      dq[energy::brake_driving] = num::select(num::gt(P_out, zero), V(wheel.brake * w_w), zero);
+      dq[energy::net_distance] = v;
     }
     if (sig) {
       Signals<V>& s = *sig;
@@ -222,24 +254,27 @@ template <class Circuit, class B1, class B2, class P> struct Powertrain {
       s.eps_1_cmd = c.eps_1;
       s.eps_2_cmd = c.eps_2;
       s.omega_set = c.omega_set;
-      s.load_force = c.load_force;
+      s.load_force = road.load;
       s.grade = c.grade;
       s.brake = c.brake;
     }
   }
 
-  // The forces on the vehicle at speed v [m/s] and grade tan θ, each against the motion
-  // (grade: against climbing), and the torques on the wheel at rim speed v_r and speed ω_w.
+  // The forces on the vehicle at speed v [m/s], grade tan θ and load force F_load, each
+  // against the motion (grade: against climbing; the load, as rolling resistance, by the
+  // smoothed sign of v, so that it resists a reversing machine too), and the torques on the
+  // wheel at rim speed v_r and speed ω_w.
   template <class V> struct RoadForces {
-    V rolling, aero, viscous, grade, draft;
-    V total(const V& load) const { return V(rolling + aero + viscous + grade + load + draft); }
+    V rolling, aero, viscous, grade, draft, load;
+    V total() const { return V(rolling + aero + viscous + grade + load + draft); }
   };
-  template <class V> RoadForces<V> road_forces(const V& v, const V& grade) const {
+  template <class V> RoadForces<V> road_forces(const V& v, const V& grade, const V& load) const {
     const V one = num::constant<V>(1.0);
     const V cos_t = V(one / num::sqrt(V(one + grade * grade))), sin_t = V(grade * cos_t);
-    return {V(vehicle.rolling_resistance * vehicle.mass * kGravity * cos_t * vehicle.sign(v)),
+    const V s = vehicle.sign(v);
+    return {V(vehicle.rolling_resistance * vehicle.mass * kGravity * cos_t * s),
             V(0.5 * vehicle.air_density * vehicle.cd_a * v * num::abs(v)), V(vehicle.viscous * v),
-            V(vehicle.mass * kGravity * sin_t), vehicle.draft_force(v)};
+            V(vehicle.mass * kGravity * sin_t), vehicle.draft_force(v), V(load * s)};
   }
   template <class V> struct WheelTorques { V friction, brake; };
   template <class V> WheelTorques<V> wheel_torques(const V& v_r, const V& w_w, const V& brake) const {
@@ -253,8 +288,8 @@ template <class Circuit, class B1, class B2, class P> struct Powertrain {
     const double i_fr = vehicle.final_drive, r_w = vehicle.wheel_radius;
     const V w_w = V(v / r_w);
     const WheelTorques<V> wheel = wheel_torques(v, w_w, c.brake);
-    const V T_wheel = V(road_forces(v, c.grade).total(c.load_force) * r_w + wheel.friction + wheel.brake);
-    return mesh_in(V(T_wheel / i_fr), V(w_w * i_fr), vehicle.final_drive_efficiency);
+    const V T_wheel = V(road_forces(v, c.grade, c.load_force).total() * r_w + wheel.friction + wheel.brake);
+    return mesh_in(V(T_wheel / i_fr), V(w_w * i_fr), vehicle.final_drive_efficiency, smoothing.mesh);
   }
 
   // Kinetic energy of the state [J] (shafts, wheel, vehicle) and the loop's stored energy.
@@ -297,8 +332,11 @@ template <class Circuit, class B1, class B2, class P> void Powertrain<Circuit, B
     add(inertias.carrier, me.carrier, mo.carrier);
   }
   const double i_fr = vehicle.final_drive, r_w = vehicle.wheel_radius;
+  const P m_up = m_oo;
   add(vehicle.wheel_inertia, zero, P(one / i_fr));
   if (!vehicle.tyre.slip) add(vehicle.mass * r_w * r_w, zero, P(one / i_fr));
+  m_od = P(m_oo - m_up);
+  m_os = P(m_up - m_eo * m_eo / m_ee);
 }
 
 }  // namespace hmt
@@ -313,7 +351,7 @@ template <class P> struct PowertrainSpec {
   VehicleDynamics vehicle;
   LoopDynamics loop;
   Actuator actuator_1, actuator_2;
-  SignSmoothing smoothing{0.1, 1e3};
+  SignSmoothing smoothing{0.1, 1e3, 0.1};
   void validate() const;  // throws OptionError / std::invalid_argument naming the field
 };
 
@@ -323,7 +361,7 @@ decltype(auto) call_powertrain(const PowertrainSpec<P>& s, const C& circuit, B1 
   const Transmission<P>& t = s.transmission;
   Powertrain<C, B1, B2, P> pt{circuit, std::move(b1), std::move(b2), t.unit_1.displacement, t.unit_2.displacement,
                               s.engine, s.inertias, s.vehicle, s.loop, num::to_double(t.fluid.bulk_modulus),
-                              s.actuator_1, s.actuator_2, s.smoothing};
+                              s.actuator_1, s.actuator_2, s.smoothing, t.unit_1.max_speed, t.unit_2.max_speed};
   pt.reduce();
   return f(pt);
 }

@@ -96,7 +96,8 @@ template <class P, class V> V ideal_power_ratio(const RangeCircuit<P>& c, const 
 int range_pattern(const RangeTable& t, double M_1, double M_2, double w_e, double w_o, double w_1, double w_2);
 
 template <class P, class V>
-HMT_INLINE void assemble_torques(const RangeCircuit<P>& c, const V& w_e, const V& w_o, CircuitState<V>& s) {
+HMT_INLINE void assemble_torques(const RangeCircuit<P>& c, const V& w_e, const V& w_o, CircuitState<V>& s,
+                                 double /*mesh_width: the patterns are exact; no dynamic model runs a range circuit*/ = 0.0) {
   const RangeTable& t = *c.table;
   const V& M_1 = s.unit_1.M;
   const V& M_2 = s.unit_2.M;

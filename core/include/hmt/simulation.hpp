@@ -42,6 +42,17 @@ std::string integration_failure_message(double t, double h, int halvings);
 enum class SimulationStatus { ok, integrator_failure, interrupted, no_start };
 const char* to_string(SimulationStatus s);
 
+// What keeps a machine from following its trace, at a step end where it lags the trace
+// (in the trace's direction) by more than kLagThreshold: the engine at full load (the
+// governor's raw output ≥ 1), the relief valve open, the driver's setting at the end of its
+// travel, a unit above its rated speed (max_speed_rpm, where the machine states one).
+namespace limit {
+enum : int { engine_full_load, relief_valve, settings_travel, unit_overspeed, count };
+}
+inline constexpr int kLimits = limit::count;
+inline constexpr double kLagThreshold = 0.5 / 3.6;  // [m/s]
+const char* limit_name(int k);
+
 // Totals of a run (SI). E[k] are the integrals of powertrain.hpp's energy list.
 template <class V> struct CycleTotals {
   double t_end = 0;
@@ -51,7 +62,16 @@ template <class V> struct CycleTotals {
   V residual{};          // E_engine − (ΔKE + ΔE_hyd + W + Σ losses)
   V eta_cycle{};         // 1 − transmission losses / energy into the transmission (from either end)
   V speed_error_sq{};    // ∫ (v − v_ref)² dt (trace only)
-  V trace_distance{};    // ∫ v_ref dt
+  V trace_distance{};    // ∫ |v_ref| dt: the trace's path length
+  // Trace only, at step ends (each counts its step): time lagging the trace by more than
+  // kLagThreshold, and within it the time each cause of limit::… holds; the path rolled
+  // against the trace's direction (|v| above the vehicle's still speed).
+  double lag_time = 0;
+  std::array<double, kLimits> limited_time{};
+  double rollback = 0;   // [m]
+  // At step ends where no limit holds (where the machine can follow): their time and Σ e²·dt.
+  double free_time = 0, free_error_sq = 0;
+  double last_dir = 1.0; // the trace's direction when it last moved (for rollback)
   double dp_max = 0, omega_1_max = 0, omega_2_max = 0, relief_flow_max = 0;  // at step ends
   double speed_error_max = 0;  // [m/s]
   double omega_e_min = 0;
@@ -72,15 +92,17 @@ template <class V> struct SimulationResult {
 
 
 
-// The cycle's time functions at one instant (NaN v_ref without a trace).
+// The cycle's time functions at one instant (NaN v_ref, v_ff without a trace; v_ff the
+// trace's speed the driver's preview ahead).
 struct CycleInputs {
-  double omega_set, load_force, grade, brake, eps_1, eps_2, v_ref;
+  double omega_set, load_force, grade, brake, eps_1, eps_2, v_ref, v_ff;
 };
 inline CycleInputs cycle_inputs(const WorkCycle& c, double t) {
   const Schedules& s = c.schedules;
   const bool trace = bool(c.trace);
+  const double nan = std::numeric_limits<double>::quiet_NaN();
   return {s.engine_speed(t), s.load_force(t), s.grade(t), s.brake(t), trace ? 0.0 : s.eps_1(t), trace ? 0.0 : s.eps_2(t),
-          trace ? c.trace->speed(t) : std::numeric_limits<double>::quiet_NaN()};
+          trace ? c.trace->speed(t) : nan, trace ? c.trace->speed(t + c.driver.preview) : nan};
 }
 
 // The commands of a cycle with inputs `in` in state y.
@@ -91,30 +113,72 @@ template <class PT, class V> Commands<V> cycle_commands(const PT& pt, const Work
   m.load_force = constant<V>(in.load_force);
   m.grade = constant<V>(in.grade);
   m.driver_rate = constant<V>(0.0);
+  m.travel = constant<V>(0.0);
   if (!c.trace) {
     m.eps_1 = constant<V>(in.eps_1);
     m.eps_2 = constant<V>(in.eps_2);
     m.brake = constant<V>(in.brake);
     return m;
   }
+  // The driver of work_cycle.hpp: one PI demand, split between driveline and brakes.
   const Driver& d = c.driver;
   const double v_ref = in.v_ref;
-  const V err = V(v_ref - y[state::v]);
-  // Lossless feed-forward at the set engine speed (see work_cycle.hpp).
+  const double dir = v_ref < 0.0 ? -1.0 : 1.0;
+  const V zero = constant<V>(0.0), one = constant<V>(1.0);
+  const V v = y[state::v], w_e = y[state::omega_e];
+  const V err = V(v_ref - v);
+  // Lossless feed-forward at the engine's speed, or its set speed while it droops below it.
   const double i_fr = pt.vehicle.final_drive, r_w = pt.vehicle.wheel_radius;
-  const V w_o = constant<V>(v_ref * i_fr / r_w);
-  const UnitSpeeds<V> w = unit_speeds(pt.circuit, m.omega_set, w_o);
-  const V s_ff = schedule_of_ratio(V(V(pt.D_2 * w.omega_2) / V(pt.D_1 * w.omega_1)));
-  const V one = constant<V>(1.0), two = constant<V>(2.0);
-  const V s_raw = V(s_ff + d.k_p * err + y[state::driver]);
-  const V s_cmd = num::clamp(s_raw, constant<V>(d.s_min), two);
+  const V w_ff = num::max(w_e, m.omega_set);
+  const auto lossless = [&](const V& w_o) {
+    const UnitSpeeds<V> w = unit_speeds(pt.circuit, w_ff, w_o);
+    return schedule_of_ratio(V(V(pt.D_2 * w.omega_2) / V(pt.D_1 * w.omega_1)));
+  };
+  const V s_ff = lossless(constant<V>(in.v_ff * i_fr / r_w));
+  const V demand = V(dir * V(err + y[state::driver] / d.k_p));
+  // The driveline's braking band, fading as the back-driven engine overspeeds.
+  const V over = V(V(w_e - m.omega_set) / V(d.overspeed * m.omega_set));
+  const V band = V(d.brake_tolerance * num::clamp(V(one - over), zero, one));
+  // Holding at a standstill of the trace.
+  // and against rolling back where it moves (full application at 0.1·v_hold backwards).
+  const V hold_stop = v_ref == 0.0 ? num::clamp(V(one - V(num::abs(v) / d.hold_speed)), zero, one) : zero;
+  const V hold_back = v_ref == 0.0 ? zero : num::clamp(V(V(-dir * v) / (0.1 * d.hold_speed)), zero, one);
+  const V hold = num::max(hold_stop, hold_back);
+  V drive = num::max(demand, V(-band));
+  drive = V(drive - hold * num::max(drive, zero));
+  V s_raw = V(s_ff + V(dir * d.k_p) * drive);
+  const V brake_raw = V(d.k_brake * num::max(V(V(-demand) - band), zero));
+  // While braking, no drive: the setting at most the zero-drive one at the vehicle's own
+  // speed (the feed-forward's preview may lead it), the cap phased in over 0.5 % of brake.
+  const V s_zero = lossless(V(v * (i_fr / r_w)));
+  const V cap = num::clamp(V(brake_raw / 0.005), zero, one);
+  s_raw = V(s_raw - V(dir * cap) * num::max(V(dir * V(s_raw - s_zero)), zero));
+  const V s_cmd = num::clamp(s_raw, constant<V>(d.s_min), constant<V>(2.0));
   m.eps_1 = schedule_eps_1(s_cmd);
   m.eps_2 = schedule_eps_2(s_cmd);
-  m.driver_rate = V(d.k_i * err + V(s_cmd - s_raw) / d.t_antiwindup);
-  // Brakes when running faster than the trace in its direction (backwards when reversing).
-  const double dir = v_ref < 0.0 ? -1.0 : 1.0;
-  m.brake = num::clamp(V(d.k_brake * V(V(-dir * err) - d.brake_tolerance)), constant<V>(0.0), one);
-  m.brake = num::max(m.brake, constant<V>(in.brake));
+  m.travel = V(s_raw - s_cmd);
+  // Anti-windup: no growth while the engine is at full load or the loop at its relief
+  // setting (σ), back-calculation at the ends of the travel and of the brakes, none holding.
+  const EngineDynamics& e = pt.engine;
+  const V u_raw = e.governor_raw(w_e, m.omega_set, y[state::governor]);
+  V sigma = num::clamp(V(V(u_raw - 1.0) / 0.05), zero, one);
+  const double p_c = pt.loop.relief_pressure;
+  if (p_c < kInfinity)
+    sigma = num::max(sigma, num::clamp(V(V(num::abs(y[state::dp]) - p_c) / (0.02 * p_c)), zero, one));
+  const V e_t = V(dir * err);
+  V rate = V(V(dir * d.k_i) * V(V(e_t - sigma * num::max(e_t, zero)) * V(one - hold)));
+  rate = V(rate + V(s_cmd - s_raw) / d.t_antiwindup);
+  if (d.k_brake > 0.0) rate = V(rate + V(dir * d.k_p / (d.k_brake * d.t_antiwindup)) * num::max(V(brake_raw - one), zero));
+  m.driver_rate = rate;
+  // The brakes wait for the actuators: full once the actual settings are at the zero-drive
+  // one (s = ε_1 + sgn(ε_1)·(1 − ε_2), the control law inverted), none 0.005 above it; so does
+  // the standstill hold (not the hold against rolling back: the vehicle then runs backwards).
+  const V e_1 = pt.actuator_1.ideal() ? m.eps_1 : y[state::eps_1];
+  const V e_2 = pt.actuator_2.ideal() ? m.eps_2 : y[state::eps_2];
+  const V s_act = V(e_1 + V(num::sgn(e_1) * V(one - e_2)));
+  const V gate = num::clamp(V(one - V(dir * V(s_act - s_zero)) / 0.005), zero, one);
+  const V held = V(hold_stop * num::max(gate, hold_stop));  // at rest the hold is full whatever the settings
+  m.brake = num::max(num::max(num::max(V(num::min(brake_raw, one) * gate), held), hold_back), constant<V>(in.brake));
   return m;
 }
 template <class PT, class V> Commands<V> cycle_commands(const PT& pt, const WorkCycle& c, double t, const V* y) {
@@ -153,7 +217,7 @@ template <class PT> struct CycleSystem {
       const double v_ref = in.v_ref;
       const V e = V(y[state::v] - v_ref);
       dq[kQuadratures] = V(e * e);
-      dq[kQuadratures + 1] = num::constant<V>(v_ref);
+      dq[kQuadratures + 1] = num::constant<V>(std::abs(v_ref));
     } else {
       dq[kQuadratures] = dq[kQuadratures + 1] = num::constant<V>(0.0);
     }
@@ -301,10 +365,38 @@ std::array<SimulationResult<lane_scalar_t<V>>, detail::lanes_of<V>> simulate_lan
     for (int k = kFirstLoss; k <= kLastLoss; ++k) put(dq[k]);
     put(dq[energy::engine]);
   };
-  const auto track = [&](double t) {
+  const auto track = [&](double t, double dt) {
     const UnitSpeeds<V> w = unit_speeds(pt.circuit, y[state::omega_e], y[state::omega_o]);
     const V relief = pt.loop.relief_flow(y[state::dp]);
     const double v_ref = cycle.trace ? cycle.trace->speed(t) : 0.0;
+    if (cycle.trace && dt > 0.0) {
+      // Where the machine lags the trace, why.
+      const double dir = v_ref < 0.0 ? -1.0 : 1.0;
+      const Commands<V> c = cycle_commands(pt, cycle, t, y.data());
+      const V u_raw = pt.engine.governor_raw(y[state::omega_e], c.omega_set, y[state::governor]);
+      for (int k = 0; k < L; ++k) {
+        if (!alive[k]) continue;
+        CycleTotals<R>& T = res[k].totals;
+        const double v = num::to_double(y[state::v], k);
+        if (std::abs(v) > pt.vehicle.still_speed && (v_ref == 0.0 ? v * (T.last_dir) < 0.0 : v * dir < 0.0))
+          T.rollback += std::abs(v) * dt;
+        if (v_ref != 0.0) T.last_dir = dir;
+        const bool cause[kLimits] = {
+            num::to_double(u_raw, k) >= 1.0, num::to_double(relief, k) != 0.0,
+            num::to_double(c.travel, k) * dir > 0.0,
+            std::abs(num::to_double(w.omega_1, k)) > num::to_double(pt.max_speed_1, k) ||
+                std::abs(num::to_double(w.omega_2, k)) > num::to_double(pt.max_speed_2, k)};
+        const bool free = !(cause[0] || cause[1] || cause[2] || cause[3]);
+        if (free) {
+          T.free_time += dt;
+          T.free_error_sq += (v - v_ref) * (v - v_ref) * dt;
+        }
+        if (dir * (v_ref - v) <= kLagThreshold) continue;
+        T.lag_time += dt;
+        for (int i = 0; i < kLimits; ++i)
+          if (cause[i]) T.limited_time[i] += dt;
+      }
+    }
     if constexpr (L == 1) {
       CycleTotals<R>& T = res[0].totals;
       const auto peak = [](V& p, const V& x, double now) {
@@ -330,7 +422,7 @@ std::array<SimulationResult<lane_scalar_t<V>>, detail::lanes_of<V>> simulate_lan
     }
   };
   record(0.0);
-  track(0.0);
+  track(0.0, 0.0);
   double t = 0.0;
   const std::int64_t report_every = std::max<std::int64_t>(1, n / 100);
   bool interrupted = false;
@@ -349,8 +441,9 @@ std::array<SimulationResult<lane_scalar_t<V>>, detail::lanes_of<V>> simulate_lan
       }
       any = any || alive[k];
     }
+    const double dt = t_next - t;
     t = t_next;
-    track(t);
+    track(t, dt);
     if (!any) break;
     if (every > 0 && (step + 1) % every == 0) record(t);
     if (o.progress && (step + 1) % report_every == 0) o.progress(double(step + 1) / double(n));

@@ -20,6 +20,7 @@ struct CycleProblem {
   PowertrainSpec<double> spec;  // the machine of the dynamic run
   WorkCycle cycle;
   SimulationOptions options;    // step and output interval (no progress, no cancel)
+  bool error_estimate = true;   // [simulation] error_estimate: a second run at twice the step (step_error_estimate)
   std::string trace_file;       // the trace as found (relative paths resolved), or empty
   nlohmann::json echo;          // the file's own tables, as read
 };

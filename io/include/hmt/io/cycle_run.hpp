@@ -15,10 +15,14 @@ namespace hmt::io {
 
 struct CycleRun {
   SimulationResult<double> result;
-  double wall_s = 0;
+  double wall_s = 0;             // of the run (the estimate's second run not included)
+  // |E_engine(h) − E_engine(2h)|/3 / E_engine(h): the step error of the engine energy by
+  // Richardson's estimate for the method's order 2, from a second run at twice the step.
+  std::optional<double> step_error_estimate;
 };
 
-// Runs the problem's cycle; progress(fraction) about a hundred times, cancel stops it.
+// Runs the problem's cycle (and, with error_estimate, again at twice the step, without its
+// time series); progress(fraction) about a hundred times, cancel stops it.
 CycleRun run_cycle(const CycleProblem& p, std::function<void(double)> progress = {},
                    const std::atomic<bool>* cancel = nullptr);
 
