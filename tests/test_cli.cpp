@@ -4,6 +4,7 @@
 
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -799,19 +800,21 @@ TEST_CASE("hmt simulate runs the shipped cycle problems: JSON totals with the co
                             "rollback_m", "limited"})
         CHECK(t.contains(f));
       CHECK(t["speed_error_rms_kmh"].get<double>() < 2.0);  // the driver follows every shipped trace
-      // The driver's aims (issue 24): no brakes against the drive (≤ 1 % of the brake energy;
-      // the loader, whose brakes take under 1 % of its engine energy at its stops, ≤ 1 % of
-      // that), the speed error where no limit holds, and the path within 1 % of the trace's
-      // where the machine is limited for under 5 % of the time.
+      // The driver's aims (issue 24): no brakes against the drive — at most 1 % of the brake
+      // energy, or, where the brakes take under 1 % of the engine energy (the loader and the
+      // tractor stop on their own loads), at most 0.2 % of the engine energy; the speed error
+      // where no limit holds; the path within 1 % of the trace's where the machine is limited
+      // for under 5 % of the time.
       const double brakes = t["losses"]["brakes"].get<double>(), bd = t["E_brake_driving_J"].get<double>();
-      if (name_s == "wheel_loader_short_loading") CHECK(bd <= 0.01 * t["E_engine_J"].get<double>());
-      else CHECK(bd <= 0.01 * brakes);
+      const double E_engine = t["E_engine_J"].get<double>();
+      if (brakes > 0.01 * E_engine) CHECK(bd <= 0.01 * brakes);
+      else CHECK(bd <= 0.002 * E_engine);
       CHECK(t["speed_error_rms_following_kmh"].get<double>() <= 0.5);
       double limited = 0;
       for (const auto& [k, v] : t["limited"].items())
         if (k != "lagging") limited = std::max(limited, v.get<double>());
       const double path = t["distance_m"].get<double>(), trace_path = t["trace_distance_m"].get<double>();
-      if (limited < 0.05 && name_s != "wheel_loader_short_loading") CHECK(std::abs(path / trace_path - 1) <= 0.01);
+      if (limited < 0.05) CHECK(std::abs(path / trace_path - 1) <= 0.01);
       else CHECK(std::abs(path / trace_path - 1) <= 0.05);
       CHECK(t["rollback_m"].get<double>() <= 0.05);  // every shipped trace's brakes hold its machine
     }
@@ -851,6 +854,23 @@ TEST_CASE("hmt simulate: each class of bad input exits with code 2 and names fil
        {"cycle.trace = \"no_such_trace.csv\""}},
   };
   check_bad_files("simulate", "sim_bad", cases);
+  {
+    // The driver's gains and limits have their physical ranges (a fuzz regression's gains of
+    // 1e300 had run into an integrator failure).
+    std::string loader = read(fs::path(HMT_SOURCE_DIR) / "problems" / "wheel_loader_short_loading.toml");
+    loader = std::regex_replace(loader, std::regex("trace = \"cycles/"), "trace = \"" + std::string(HMT_SOURCE_DIR) + "/problems/cycles/");
+    for (const auto& [key, value] : std::vector<std::pair<std::string, std::string>>{
+             {"k_p_per_kmh", "1000"}, {"k_i_per_km", "-1"}, {"hold_speed_kmh", "0"}, {"preview_s", "11"},
+             {"engine_overspeed_pct", "nan"}}) {
+      const fs::path f = write("sim_driver_" + key + ".toml",
+                               std::regex_replace(loader, std::regex("\\[cycle\\.driver\\]"), "[cycle.driver]\n" + key + " = " + value));
+      const Run r = hmt("simulate " + f.string() + " --no-plot --quiet --out-dir " + (temp_dir() / "sim_driver").string());
+      INFO(r.out);
+      CHECK(r.code == 2);
+      CHECK(r.out.find("cycle.driver." + key + " = " + value) != std::string::npos);
+      CHECK(std::count(r.out.begin(), r.out.end(), '\n') <= 1);
+    }
+  }
   {
     // A time series beyond the memory: refused before the run, naming the key.
     const fs::path f = write("sim_long.toml", variant_cycle("t_end_s = 5.0", "t_end_s = 1e9"));

@@ -46,7 +46,9 @@ TEST_CASE("The production step's cycle energies are within 1e-4 of CVODE at tigh
   CHECK(std::abs(run.totals.E[energy::distance] - ref.totals.E[energy::distance]) <= 1e-4 * std::abs(ref.totals.E[energy::distance]) + 1e-6);
   CHECK(stats.steps > 100);  // a real run, not a trivial one
   // The step error estimate of `hmt simulate` (Richardson from a run at twice the step, order
-  // 2) is within a factor 3 of the true error of E_engine against CVODE.
+  // 2) is within a factor 3 of the true error of E_engine against CVODE, above the floor of
+  // 1e-6 of E where the Newton iterations' tolerance (1e-8 of each state) and not the step
+  // sets the error.
   SimulationOptions o2 = o;
   o2.integrator.step *= 2.0;
   const SimulationResult<double> coarse = simulate(p.spec, p.cycle, o2);
@@ -54,8 +56,8 @@ TEST_CASE("The production step's cycle energies are within 1e-4 of CVODE at tigh
   const double estimate = std::abs(run.totals.E[energy::engine] - coarse.totals.E[energy::engine]) / 3.0;
   const double truth = std::abs(run.totals.E[energy::engine] - E);
   INFO("step error: estimate " << estimate / E << ", true " << truth / E);
-  CHECK(estimate <= 3.0 * truth);
-  CHECK(truth <= 3.0 * estimate);
+  CHECK(estimate <= 3.0 * truth + 1e-6 * E);
+  CHECK(truth <= 3.0 * estimate + 1e-6 * E);
 }
 
 TEST_CASE("TR-BDF2 shows order 2 against the CVODE solution", "[dynamics][reference][convergence]") {

@@ -51,7 +51,11 @@ std::vector<double> breakpoints(const WorkCycle& c) {
   };
   const Schedules& s = c.schedules;
   for (const PiecewiseLinear* p : {&s.eps_1, &s.eps_2, &s.engine_speed, &s.load_force, &s.grade, &s.brake}) add(*p);
-  if (c.trace) add(c.trace->speed);
+  if (c.trace) {
+    add(c.trace->speed);
+    for (double x : c.trace->speed.x)  // the driver's preview: the trace's kinks, ahead
+      if (x - c.driver.preview > 0.0 && x - c.driver.preview < c.t_end) t.push_back(x - c.driver.preview);
+  }
   t.push_back(c.t_end);
   std::sort(t.begin(), t.end());
   t.erase(std::unique(t.begin(), t.end()), t.end());

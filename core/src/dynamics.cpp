@@ -1,5 +1,6 @@
 // Validation, names and small helpers of the dynamic powertrain (engine.hpp, vehicle.hpp,
 // hydraulic_loop.hpp, powertrain.hpp, work_cycle.hpp, tr_bdf2.hpp, simulation.hpp).
+#include <algorithm>
 #include <cmath>
 #include <limits>
 

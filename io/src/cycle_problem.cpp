@@ -22,6 +22,13 @@ double nonnegative(TableReader& r, const std::string& key, double fallback) {
   if (*v < 0.0) r.fail(key, "must not be negative");
   return *v;
 }
+// An optional number in [lo, hi] (its physical range), or the fallback.
+double within(TableReader& r, const std::string& key, double fallback, double lo, double hi) {
+  const auto v = r.optional_number(key);
+  if (!v) return fallback;
+  if (!(*v >= lo && *v <= hi)) r.fail(key, fmt::format("must be in [{}, {}]", lo, hi));
+  return *v;
+}
 
 double efficiency(TableReader& r, const std::string& key, double fallback) {
   const auto v = r.optional_number(key);
@@ -271,15 +278,14 @@ void read_cycle(TableReader r, CycleProblem& p) {
     if (r.has("driver")) {
       TableReader d = r.table("driver");
       Driver& g = p.cycle.driver;
-      g.k_p = d.optional_positive("k_p_per_kmh").value_or(g.k_p * units::kmh) / units::kmh;
-      g.k_i = nonnegative(d, "k_i_per_km", g.k_i * 1e3) / 1e3;
-      g.brake_tolerance = nonnegative(d, "brake_tolerance_kmh", g.brake_tolerance / units::kmh) * units::kmh;
-      g.k_brake = nonnegative(d, "k_brake_per_kmh", g.k_brake * units::kmh) / units::kmh;
-      g.overspeed = d.optional_positive("engine_overspeed_pct").value_or(g.overspeed * 100.0) / 100.0;
-      if (g.overspeed > 1.0) d.fail("engine_overspeed_pct", "must be at most 100");
-      g.hold_speed = d.optional_positive("hold_speed_kmh").value_or(g.hold_speed / units::kmh) * units::kmh;
-      g.preview = nonnegative(d, "preview_s", g.preview);
-      if (g.preview > 10.0) d.fail("preview_s", "must be at most 10 s");
+      // Ranges: a setting's whole travel for 0.1 km/h of error at most, and as physical.
+      g.k_p = within(d, "k_p_per_kmh", g.k_p * units::kmh, 1e-6, 20.0) / units::kmh;
+      g.k_i = within(d, "k_i_per_km", g.k_i * 1e3, 0.0, 1e5) / 1e3;
+      g.brake_tolerance = within(d, "brake_tolerance_kmh", g.brake_tolerance / units::kmh, 0.0, 20.0) * units::kmh;
+      g.k_brake = within(d, "k_brake_per_kmh", g.k_brake * units::kmh, 0.0, 100.0) / units::kmh;
+      g.overspeed = within(d, "engine_overspeed_pct", g.overspeed * 100.0, 0.1, 100.0) / 100.0;
+      g.hold_speed = within(d, "hold_speed_kmh", g.hold_speed / units::kmh, 0.01, 10.0) * units::kmh;
+      g.preview = within(d, "preview_s", g.preview, 0.0, 10.0);
       if (d.boolean("reverse", false)) g.s_min = -2.0;
       d.done();
     }

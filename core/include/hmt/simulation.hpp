@@ -5,6 +5,7 @@
 // Templated on the scalar: double for runs, ceres::Jet for exact gradients of cycle
 // totals with respect to the design (the Jets go through every step). The run returns
 // the totals and, at every output interval, a row of the time series.
+#include <algorithm>
 #include <atomic>
 #include <functional>
 #include <string>
@@ -71,7 +72,6 @@ template <class V> struct CycleTotals {
   double rollback = 0;   // [m]
   // At step ends where no limit holds (where the machine can follow): their time and Σ e²·dt.
   double free_time = 0, free_error_sq = 0;
-  double last_dir = 1.0; // the trace's direction when it last moved (for rollback)
   double dp_max = 0, omega_1_max = 0, omega_2_max = 0, relief_flow_max = 0;  // at step ends
   double speed_error_max = 0;  // [m/s]
   double omega_e_min = 0;
@@ -123,7 +123,10 @@ template <class PT, class V> Commands<V> cycle_commands(const PT& pt, const Work
   // The driver of work_cycle.hpp: one PI demand, split between driveline and brakes.
   const Driver& d = c.driver;
   const double v_ref = in.v_ref;
-  const double dir = v_ref < 0.0 ? -1.0 : 1.0;
+  // The direction of travel the driver heads for: the previewed trace's, so that it turns
+  // where the previewed trace leaves a standstill, with the vehicle held (the switch then
+  // moves no command).
+  const double dir = in.v_ff < 0.0 || (in.v_ff == 0.0 && v_ref < 0.0) ? -1.0 : 1.0;
   const V zero = constant<V>(0.0), one = constant<V>(1.0);
   const V v = y[state::v], w_e = y[state::omega_e];
   const V err = V(v_ref - v);
@@ -135,23 +138,29 @@ template <class PT, class V> Commands<V> cycle_commands(const PT& pt, const Work
     return schedule_of_ratio(V(V(pt.D_2 * w.omega_2) / V(pt.D_1 * w.omega_1)));
   };
   const V s_ff = lossless(constant<V>(in.v_ff * i_fr / r_w));
-  const V demand = V(dir * V(err + y[state::driver] / d.k_p));
+  // The demand in the direction of travel; the integral z_v is kept in that direction too, so
+  // that what it has learnt (the leakage to make up) carries over a reversal.
+  const V e_t = V(dir * err);
+  const V demand = V(e_t + y[state::driver] / d.k_p);
   // The driveline's braking band, fading as the back-driven engine overspeeds.
   const V over = V(V(w_e - m.omega_set) / V(d.overspeed * m.omega_set));
   const V band = V(d.brake_tolerance * num::clamp(V(one - over), zero, one));
-  // Holding at a standstill of the trace.
-  // and against rolling back where it moves (full application at 0.1·v_hold backwards).
-  const V hold_stop = v_ref == 0.0 ? num::clamp(V(one - V(num::abs(v) / d.hold_speed)), zero, one) : zero;
-  const V hold_back = v_ref == 0.0 ? zero : num::clamp(V(V(-dir * v) / (0.1 * d.hold_speed)), zero, one);
+  // Holding: where the trace, now and previewed, and the vehicle are slower than v_hold; and
+  // against rolling back (full at 0.5·v_hold against the trace's direction).
+  const double trace_still = std::clamp(1.0 - std::max(std::abs(v_ref), std::abs(in.v_ff)) / d.hold_speed, 0.0, 1.0);
+  const V hold_stop = V(num::clamp(V(one - V(num::abs(v) / d.hold_speed)), zero, one) * trace_still);
+  const V hold_back = num::clamp(V(V(-dir * v) / (0.5 * d.hold_speed)), zero, one);
   const V hold = num::max(hold_stop, hold_back);
   V drive = num::max(demand, V(-band));
   drive = V(drive - hold * num::max(drive, zero));
   V s_raw = V(s_ff + V(dir * d.k_p) * drive);
   const V brake_raw = V(d.k_brake * num::max(V(V(-demand) - band), zero));
-  // While braking, no drive: the setting at most the zero-drive one at the vehicle's own
-  // speed (the feed-forward's preview may lead it), the cap phased in over 0.5 % of brake.
-  const V s_zero = lossless(V(v * (i_fr / r_w)));
-  const V cap = num::clamp(V(brake_raw / 0.005), zero, one);
+  // No drive while braking: as the demand falls through the band the setting is capped, fully
+  // where the brakes come on, at the zero-drive one — the lossless setting at the vehicle's own
+  // speed (the feed-forward's preview may lead it) less 0.01, the margin its losses need to
+  // be sure of carrying power back.
+  const V s_zero = V(lossless(V(v * (i_fr / r_w))) - dir * 0.01);
+  const V cap = num::clamp(V(V(-demand) / num::max(band, constant<V>(1e-3))), zero, one);
   s_raw = V(s_raw - V(dir * cap) * num::max(V(dir * V(s_raw - s_zero)), zero));
   const V s_cmd = num::clamp(s_raw, constant<V>(d.s_min), constant<V>(2.0));
   m.eps_1 = schedule_eps_1(s_cmd);
@@ -159,25 +168,25 @@ template <class PT, class V> Commands<V> cycle_commands(const PT& pt, const Work
   m.travel = V(s_raw - s_cmd);
   // Anti-windup: no growth while the engine is at full load or the loop at its relief
   // setting (σ), back-calculation at the ends of the travel and of the brakes, none holding.
-  const EngineDynamics& e = pt.engine;
-  const V u_raw = e.governor_raw(w_e, m.omega_set, y[state::governor]);
+  const V u_raw = pt.engine.governor_raw(w_e, m.omega_set, y[state::governor]);
   V sigma = num::clamp(V(V(u_raw - 1.0) / 0.05), zero, one);
   const double p_c = pt.loop.relief_pressure;
   if (p_c < kInfinity)
     sigma = num::max(sigma, num::clamp(V(V(num::abs(y[state::dp]) - p_c) / (0.02 * p_c)), zero, one));
-  const V e_t = V(dir * err);
-  V rate = V(V(dir * d.k_i) * V(V(e_t - sigma * num::max(e_t, zero)) * V(one - hold)));
-  rate = V(rate + V(s_cmd - s_raw) / d.t_antiwindup);
-  if (d.k_brake > 0.0) rate = V(rate + V(dir * d.k_p / (d.k_brake * d.t_antiwindup)) * num::max(V(brake_raw - one), zero));
+  V rate = V(d.k_i * V(V(e_t - sigma * num::max(e_t, zero)) * V(one - hold)));
+  rate = V(rate + V(dir * V(s_cmd - s_raw)) / d.t_antiwindup);
+  if (d.k_brake > 0.0) rate = V(rate + (d.k_p / (d.k_brake * d.t_antiwindup)) * num::max(V(brake_raw - one), zero));
   m.driver_rate = rate;
   // The brakes wait for the actuators: full once the actual settings are at the zero-drive
-  // one (s = ε_1 + sgn(ε_1)·(1 − ε_2), the control law inverted), none 0.005 above it; so does
-  // the standstill hold (not the hold against rolling back: the vehicle then runs backwards).
+  // one (s = ε_1 + sgn(ε_1)·(1 − ε_2), the control law inverted), none 0.05 above it; so does
+  // the standstill hold but where the vehicle is at rest (below 0.5·v_hold), and not the hold
+  // against rolling back (the vehicle then runs backwards: the transmission cannot drive it).
   const V e_1 = pt.actuator_1.ideal() ? m.eps_1 : y[state::eps_1];
   const V e_2 = pt.actuator_2.ideal() ? m.eps_2 : y[state::eps_2];
   const V s_act = V(e_1 + V(num::sgn(e_1) * V(one - e_2)));
-  const V gate = num::clamp(V(one - V(dir * V(s_act - s_zero)) / 0.005), zero, one);
-  const V held = V(hold_stop * num::max(gate, hold_stop));  // at rest the hold is full whatever the settings
+  const V gate = num::clamp(V(one - V(dir * V(s_act - s_zero)) / 0.05), zero, one);
+  const V rest = num::clamp(V(one - V(num::abs(v) / (0.5 * d.hold_speed))), zero, one);
+  const V held = V(hold_stop * num::max(gate, rest));
   m.brake = num::max(num::max(num::max(V(num::min(brake_raw, one) * gate), held), hold_back), constant<V>(in.brake));
   return m;
 }
@@ -365,6 +374,7 @@ std::array<SimulationResult<lane_scalar_t<V>>, detail::lanes_of<V>> simulate_lan
     for (int k = kFirstLoss; k <= kLastLoss; ++k) put(dq[k]);
     put(dq[energy::engine]);
   };
+  double last_dir = 1.0;  // the trace's direction when it last moved (rollback at its standstills)
   const auto track = [&](double t, double dt) {
     const UnitSpeeds<V> w = unit_speeds(pt.circuit, y[state::omega_e], y[state::omega_o]);
     const V relief = pt.loop.relief_flow(y[state::dp]);
@@ -378,16 +388,13 @@ std::array<SimulationResult<lane_scalar_t<V>>, detail::lanes_of<V>> simulate_lan
         if (!alive[k]) continue;
         CycleTotals<R>& T = res[k].totals;
         const double v = num::to_double(y[state::v], k);
-        if (std::abs(v) > pt.vehicle.still_speed && (v_ref == 0.0 ? v * (T.last_dir) < 0.0 : v * dir < 0.0))
-          T.rollback += std::abs(v) * dt;
-        if (v_ref != 0.0) T.last_dir = dir;
+        if (std::abs(v) > pt.vehicle.still_speed && v * (v_ref == 0.0 ? last_dir : dir) < 0.0) T.rollback += std::abs(v) * dt;
         const bool cause[kLimits] = {
             num::to_double(u_raw, k) >= 1.0, num::to_double(relief, k) != 0.0,
             num::to_double(c.travel, k) * dir > 0.0,
             std::abs(num::to_double(w.omega_1, k)) > num::to_double(pt.max_speed_1, k) ||
                 std::abs(num::to_double(w.omega_2, k)) > num::to_double(pt.max_speed_2, k)};
-        const bool free = !(cause[0] || cause[1] || cause[2] || cause[3]);
-        if (free) {
+        if (std::none_of(std::begin(cause), std::end(cause), [](bool b) { return b; })) {
           T.free_time += dt;
           T.free_error_sq += (v - v_ref) * (v - v_ref) * dt;
         }
@@ -396,6 +403,7 @@ std::array<SimulationResult<lane_scalar_t<V>>, detail::lanes_of<V>> simulate_lan
         for (int i = 0; i < kLimits; ++i)
           if (cause[i]) T.limited_time[i] += dt;
       }
+      if (v_ref != 0.0) last_dir = dir;
     }
     if constexpr (L == 1) {
       CycleTotals<R>& T = res[0].totals;

@@ -6,32 +6,36 @@
 // speed, load force, grade, brake fraction. With a trace, a driver follows it (below).
 //
 // The driver (simulation.hpp cycle_commands) is one PI loop on the speed error whose
-// output, the demand a = (v_ref − v) + z_v/k_p [m/s of speed error], is split without
-// overlap between the driveline and the service brakes. With d = dir·a the demand in the
-// trace's direction of travel (dir = −1 on a reversing leg):
-//   transmission  s = clamp(s_ff + dir·k_p·max(d, −b), s_min, 2)
-//   brakes        brake = clamp(k_b·(−d − b), 0, 1)
-// where s_ff is the lossless feed-forward — the schedule parameter whose settings give the
-// trace's speed `preview` ahead (for the actuators' lag and the vehicle's response, as a
-// driver looks ahead) at the engine speed max(ω_e, ω_set), the setting at which the transmission
-// carries no power but its losses — and b the driveline's braking band: `brake_tolerance`
-// while the engine runs at or below its set speed, fading linearly to 0 as the back-driven
-// engine overspeeds to (1 + `overspeed`)·ω_set (the engine at its motoring limit). So the
-// transmission alone decelerates the vehicle for a demand down to −b, below that it sits at
-// b's setting and the brakes take the rest; the brakes are never on while the driver asks the
-// transmission for drive. ε_1, ε_2 follow s by the control law of the steady inverse solve
-// (ε_1 = clamp(s, −1, 1), ε_2 = 1 − max(|s| − 1, 0); steady_state.hpp).
-// Integral, with anti-windup:
-//   dz_v/dt = k_i·dir·(e − σ·max(e, 0))·(1 − h) + (s − s_raw)/τ_aw + dir·k_p·max(brake_raw − 1, 0)/(k_b·τ_aw)
-// with e = dir·(v_ref − v): the integral stops growing while the machine cannot give more
-// (σ → 1 as the engine's governor reaches full load or the loop pressure its relief
-// setting), while the transmission is at the end of its travel or the brakes at full
-// application (back-calculation), and while the driver holds the vehicle at a standstill.
-// Hold: where the trace stands still (v_ref = 0), the brakes hold the vehicle, h = clamp(1 −
-// |v|/v_hold, 0, 1), and the transmission is asked for no drive (but the feed-forward's, when
-// the trace moves within the preview); where the trace moves the brakes hold against rolling
-// back, h = clamp(−dir·v/(0.1·v_hold), 0, 1) — a hill start. On a grade steeper than the
-// brakes can hold the vehicle rolls back (reported by the run).
+// output, the demand d = e + z_v/k_p [m/s], e = dir·(v_ref − v) the error in the direction
+// of travel (dir = −1 on a reversing leg; the previewed trace's, so that the driver turns
+// while it holds the vehicle at the standstill before a reversal), is split without overlap
+// between the driveline and the service brakes:
+//   transmission  s = clamp(s_ff + dir·k_p·max(d, −b), s_min, 2), capped at s_0 while braking
+//   brakes        brake = clamp(k_b·(−d − b), 0, 1)·g
+// s_ff is the lossless feed-forward: the schedule parameter whose settings give the trace's
+// speed `preview` ahead (for the actuators' lag and the vehicle's response, as a driver looks
+// ahead) at the engine speed max(ω_e, ω_set). b is the driveline's braking band:
+// `brake_tolerance` while the engine runs at or below its set speed, fading linearly to 0 as
+// the back-driven engine overspeeds to (1 + `overspeed`)·ω_set (its motoring limit). So the
+// transmission alone slows the vehicle for a demand down to −b, driving the engine back.
+// As the demand falls through the band, s is capped (fully at −b) at the zero-drive setting
+// s_0, the lossless one at the vehicle's own speed less 0.01 (the margin its losses need to
+// carry power back for certain), and below −b the brakes take the rest; g, from 0 to 1 as the
+// actual settings come within 0.05 of s_0, holds the brakes back until the actuators are there.
+// So the brakes never work against the drive. ε_1, ε_2 follow s by the control law of the
+// steady inverse solve (ε_1 = clamp(s, −1, 1), ε_2 = 1 − max(|s| − 1, 0); steady_state.hpp).
+// Integral (in the direction of travel, so that the leakage it has learnt to make up carries
+// over a reversal), with anti-windup:
+//   dz_v/dt = k_i·(e − σ·max(e, 0))·(1 − h) + dir·(s − s_raw)/τ_aw + k_p·max(brake_raw − 1, 0)/(k_b·τ_aw)
+// It stops growing while the machine cannot give more (σ → 1 as the engine's governor reaches
+// full load or the loop pressure its relief setting), while the transmission is at the end of
+// its travel or the brakes at full application (back-calculation), and while the driver holds.
+// Hold h: where the trace, now and previewed, and the vehicle are slower than v_hold, the
+// brakes hold, h = clamp(1 − |v|/v_hold, 0, 1)·clamp(1 − max(|v_ref|, |v_ff|)/v_hold, 0, 1)
+// (gated by g but near rest, by clamp(1 − |v|/(0.5·v_hold), 0, 1)), and the transmission is
+// asked for no drive beyond the feed-forward's; against rolling back the brakes hold at any
+// trace speed, h = clamp(−dir·v/(0.5·v_hold), 0, 1) — a hill start. On a grade steeper than
+// the brakes hold the vehicle rolls back (reported).
 #include <optional>
 
 #include "hmt/piecewise_linear.hpp"
