@@ -144,7 +144,8 @@ template <class PT, class V> Commands<V> cycle_commands(const PT& pt, const Work
   const V demand = V(e_t + y[state::driver] / d.k_p);
   // The driveline's braking band, fading as the back-driven engine overspeeds.
   const V over = V(V(w_e - m.omega_set) / V(d.overspeed * m.omega_set));
-  const V band = V(d.brake_tolerance * num::clamp(V(one - over), zero, one));
+  const V fade = num::clamp(V(one - over), zero, one);
+  const V band = V(d.brake_tolerance * fade);
   // Holding: where the trace, now and previewed, and the vehicle are slower than v_hold; and
   // against rolling back (full at 0.5·v_hold against the trace's direction).
   const double trace_still = std::clamp(1.0 - std::max(std::abs(v_ref), std::abs(in.v_ff)) / d.hold_speed, 0.0, 1.0);
@@ -158,10 +159,17 @@ template <class PT, class V> Commands<V> cycle_commands(const PT& pt, const Work
   // No drive while braking: as the demand falls through the band the setting is capped, fully
   // where the brakes come on, at the zero-drive one — the lossless setting at the vehicle's own
   // speed (the feed-forward's preview may lead it) less 0.01, the margin its losses need to
-  // be sure of carrying power back.
-  const V s_zero = V(lossless(V(v * (i_fr / r_w))) - dir * 0.01);
+  // be sure of carrying power back — a margin that fades with the band, so that an engine at
+  // its motoring limit is driven back no harder than the losses of the zero-drive setting.
+  const V s_lossless = lossless(V(v * (i_fr / r_w)));
+  const V s_zero = V(s_lossless - V((dir * 0.01) * fade));
   const V cap = num::clamp(V(V(-demand) / num::max(band, constant<V>(1e-3))), zero, one);
   s_raw = V(s_raw - V(dir * cap) * num::max(V(dir * V(s_raw - s_zero)), zero));
+  // And no harder engine braking than the engine takes: as it overspeeds the setting's floor
+  // rises to the lossless one at the vehicle's speed (0.5 below it at the set speed), so that
+  // the feed-forward of a decelerating trace cannot drive the engine past its motoring limit.
+  const V s_floor = V(s_lossless - V((dir * 0.5) * fade));
+  s_raw = V(s_raw + dir * num::max(V(dir * V(s_floor - s_raw)), zero));
   const V s_cmd = num::clamp(s_raw, constant<V>(d.s_min), constant<V>(2.0));
   m.eps_1 = schedule_eps_1(s_cmd);
   m.eps_2 = schedule_eps_2(s_cmd);

@@ -20,7 +20,10 @@
 // transmission alone slows the vehicle for a demand down to −b, driving the engine back.
 // As the demand falls through the band, s is capped (fully at −b) at the zero-drive setting
 // s_0, the lossless one at the vehicle's own speed less 0.01 (the margin its losses need to
-// carry power back for certain), and below −b the brakes take the rest; g, from 0 to 1 as the
+// carry power back for certain; the margin fades with b), and below −b the brakes take the
+// rest. The setting's floor, 0.5·(b/brake_tolerance) below the lossless setting at the
+// vehicle's speed, rises to it as the engine reaches its motoring limit, so that neither the
+// demand nor the feed-forward of a decelerating trace drives the engine past it; g, from 0 to 1 as the
 // actual settings come within 0.05 of s_0, holds the brakes back until the actuators are there.
 // So the brakes never work against the drive. ε_1, ε_2 follow s by the control law of the
 // steady inverse solve (ε_1 = clamp(s, −1, 1), ε_2 = 1 − max(|s| − 1, 0); steady_state.hpp).
