@@ -19,6 +19,7 @@ struct SimulateArgs {
   std::string problem;
   std::string format = "csv";
   std::string out_dir = "out";
+  std::string strategy;  // empty: the file's
   int threads = 1;
   bool plot = true;
   bool quiet = false;
@@ -50,6 +51,8 @@ int run_simulate_command(const SimulateArgs& a) {
   io::CycleProblem p;
   try {
     p = io::load_cycle_problem(a.problem, io::kDesignTables);  // a cycle design file: its base design
+    if (!a.strategy.empty())
+      io::set_strategy(p, a.strategy == "operating_line" ? EngineControl::Strategy::operating_line : EngineControl::Strategy::set_speed);
   } catch (const io::ProblemError& e) {
     std::cerr << "hmt simulate: " << e.what() << "\n";
     return kExitBadInput;
@@ -121,6 +124,10 @@ std::function<int()> add_simulate(CLI::App& app) {
   s->add_option("--out-dir", args->out_dir, "Folder for the outputs (created if missing)");
   s->add_option("--threads", args->threads, "Threads (one run is sequential in time; batches of designs use them)")
       ->check(CLI::Range(0, 1024));
+  s->add_option("--strategy", args->strategy,
+                "Engine control, over [control] strategy: set_speed (the governor at its set speed) or operating_line "
+                "(the speed of least fuel for the power asked, from the fuel map)")
+      ->check(CLI::IsMember({"set_speed", "operating_line"}));
   s->add_flag("--no-plot{false}", args->plot, "Do not draw the gnuplot diagrams");
   s->add_flag("--quiet", args->quiet, "Print nothing on success");
   return [args] { return run_simulate_command(*args); };

@@ -8,6 +8,7 @@ add_library(hmt_core
   src/options.cpp
   src/input_file.cpp
   src/piecewise_linear.cpp
+  src/operating_line.cpp
   src/dynamics.cpp
   src/simulation.cpp
   src/cycle_batch.cpp

@@ -9,6 +9,7 @@ add_library(hmt_io
   src/design_problem.cpp
   src/gnuplot.cpp
   src/csv_rows.cpp
+  src/engine_maps.cpp
   src/cycle_problem.cpp
   src/cycle_run.cpp)
 target_include_directories(hmt_io PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)

@@ -818,10 +818,70 @@ TEST_CASE("hmt simulate runs the shipped cycle problems: JSON totals with the co
       else CHECK(std::abs(path / trace_path - 1) <= 0.05);
       CHECK(t["rollback_m"].get<double>() <= 0.05);  // every shipped trace's brakes hold its machine
     }
+    // Fuel: with a map, grams, litres per 100 km and a mean BSFC a diesel has; without, null
+    // and the status saying so.
+    REQUIRE(t.contains("fuel_status"));
+    if (read(fs::path(HMT_SOURCE_DIR) / "problems" / (name_s + ".toml")).find("\nfuel_map = ") != std::string::npos) {
+      CHECK(t["fuel_status"] != "no_map");
+      CHECK(t["fuel_g"].get<double>() > 0);
+      CHECK(t["bsfc_mean_g_kWh"].get<double>() > 190);
+      CHECK(t["bsfc_mean_g_kWh"].get<double>() < 400);
+      CHECK(t["fuel_L_per_100km"].get<double>() > 0);
+      CHECK(t["fuel_outside_map_share"].get<double>() < 0.01);
+      CHECK(j["engine_control"]["fuel_map"]["above_full_load"] == 377);
+    } else {
+      CHECK(t["fuel_status"] == "no_map");
+      CHECK(t["fuel_g"].is_null());
+    }
     const std::string csv = read(out / (std::string(name) + ".csv"));
     CHECK(csv.substr(0, csv.find('\n')).find("v_kmh") != std::string::npos);
     CHECK(csv.find("nan") == std::string::npos);
     CHECK(j["series"]["rows"].size() > 10);
+  }
+}
+
+TEST_CASE("hmt simulate --strategy operating_line burns less than set_speed on every shipped bus trace", "[cli][simulate][fuel]") {
+  std::vector<std::string> names;
+  for (const auto& e : fs::directory_iterator(fs::path(HMT_SOURCE_DIR) / "problems"))
+    if (e.path().extension() == ".toml" && read(e.path()).find("\nfuel_map = ") != std::string::npos &&
+        read(e.path()).find("\ntrace = ") != std::string::npos)
+      names.push_back(e.path().stem().string());
+  std::sort(names.begin(), names.end());
+  REQUIRE(names.size() >= 6);
+  for (const std::string& name : names) {
+    INFO(name);
+    std::map<std::string, nlohmann::json> j;
+    for (const char* s : {"set_speed", "operating_line"}) {
+      const fs::path out = temp_dir() / ("strategy_" + std::string(s));
+      const Run r = hmt("simulate " + std::string(HMT_SOURCE_DIR) + "/problems/" + name + ".toml --strategy " + s +
+                        " --format json --no-plot --quiet --out-dir " + out.string());
+      INFO(r.out);
+      REQUIRE(r.code == 0);
+      j[s] = nlohmann::json::parse(read(out / (name + ".json")));
+    }
+    const auto& a = j["set_speed"]["totals"];
+    const auto& b = j["operating_line"]["totals"];
+    INFO("fuel " << a["fuel_g"] << " g at the set speed, " << b["fuel_g"] << " g on the operating line");
+    CHECK(b["fuel_g"].get<double>() < a["fuel_g"].get<double>());
+    CHECK(b["bsfc_mean_g_kWh"].get<double>() < a["bsfc_mean_g_kWh"].get<double>());
+    // Both follow the trace: the driver's aims hold on the operating line too.
+    CHECK(b["speed_error_rms_following_kmh"].get<double>() <= 0.5);
+    CHECK(std::abs(b["distance_m"].get<double>() / b["trace_distance_m"].get<double>() - 1) <= 0.03);
+    CHECK(std::abs(b["energy_balance_error"].get<double>()) < 1e-4);
+    const auto& line = j["operating_line"]["engine_control"]["operating_line"];
+    REQUIRE(line["power_kW"].size() > 100);
+    CHECK(line["speed_rpm"].size() == line["power_kW"].size());
+    CHECK(j["operating_line"]["engine_control"]["strategy"] == "operating_line");
+    CHECK(j["set_speed"]["engine_control"]["strategy"] == "set_speed");
+  }
+  {
+    // The operating line needs a fuel map: one line naming the reason.
+    const Run r = hmt("simulate " + std::string(HMT_SOURCE_DIR) + "/problems/wheel_loader_short_loading.toml --strategy operating_line "
+                      "--no-plot --quiet --out-dir " + (temp_dir() / "strategy_nomap").string());
+    INFO(r.out);
+    CHECK(r.code == 2);
+    CHECK(r.out.find("fuel map") != std::string::npos);
+    CHECK(std::count(r.out.begin(), r.out.end(), '\n') <= 1);
   }
 }
 

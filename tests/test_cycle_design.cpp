@@ -111,7 +111,7 @@ TEST_CASE("Cycle design files: bad combinations are refused with the key named",
     INFO(to);
     CHECK_THROWS_WITH(io::parse_design_problem(t, path), Catch::Contains(says));
   };
-  refused("[objective]\nminimise = \"cycle_loss\"", "[objective]\nminimise = \"fuel\"", "BSFC");
+  refused("[objective]\nminimise = \"cycle_loss\"", "[objective]\nminimise = \"fuel\"", "fuel map");
   refused("[objective]\nminimise = \"cycle_loss\"", "[objective]\nminimise = \"loss\"", "minimise");
   refused("speed_error_rms_kmh = 0.5", "top_speed_kmh = 20", "top_speed_kmh");
   refused("[design]\n", "[design]\nfinal_drive = { min = 30, max = 40 }\n", "final_drive");

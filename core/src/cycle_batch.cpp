@@ -1,4 +1,5 @@
 #include "hmt/cycle_batch.hpp"
+#include "hmt/engine_speed_plan.hpp"
 
 #include <stdexcept>
 #include <string>
@@ -76,7 +77,8 @@ std::optional<Transmission<Lanes>> pack_transmissions(const Transmission<double>
 
 SimulationResult<double> run_one(const PowertrainSpec<double>& m, const WorkCycle& cycle, const SimulationOptions& o) {
   try {
-    return with_powertrain(m, [&](const auto& pt) { return simulate<std::decay_t<decltype(pt)>, double>(pt, cycle, o); });
+    const WorkCycle c = with_engine_plan(m, cycle);
+    return with_powertrain(m, [&](const auto& pt) { return simulate<std::decay_t<decltype(pt)>, double>(pt, c, o); });
   } catch (const std::invalid_argument& e) {
     SimulationResult<double> r;
     r.status = SimulationStatus::no_start;
@@ -130,7 +132,8 @@ std::vector<SimulationResult<double>> simulate_batch(const std::vector<Powertrai
       [&](std::size_t begin, std::size_t end) {
         const std::size_t m = end - begin;
         bool lanes_done = false;
-        if (m > 1) {
+        // Under the operating line each machine has its own engine speed plan: one by one.
+        if (m > 1 && cycle.control.strategy == EngineControl::Strategy::set_speed) {
           // A short tail repeats its last machine so that every lane runs a valid one.
           std::array<const PowertrainSpec<double>*, kLanes> group;
           for (std::size_t k = 0; k < std::size_t(kLanes); ++k) group[k] = &machines[begin + std::min(k, m - 1)];

@@ -42,7 +42,7 @@ void EngineDynamics::validate() const {
     require_nonnegative("engine.governor.k_i", governor.k_i);
     require_positive("engine.governor.t_antiwindup", governor.t_antiwindup);
   }
-  if (bsfc) bsfc->validate("engine BSFC map");
+  if (fuel_map) fuel_map->validate("engine fuel map");
 }
 
 double EngineDynamics::rated_speed() const {
@@ -127,6 +127,9 @@ void WorkCycle::validate() const {
     for (double e : s->y) require_option(e >= -1.0 && e <= 1.0, "cycle.eps schedule", e, "a setting must be in [-1, 1]");
   for (double b : schedules.brake.y) require_option(b >= 0.0 && b <= 1.0, "cycle.brake schedule", b, "must be in [0, 1]");
   for (double w : schedules.engine_speed.y) require_positive("cycle.engine speed schedule", w);
+  control.validate();
+  require_option(control.strategy == EngineControl::Strategy::set_speed || bool(trace), "cycle.control.strategy", 1.0,
+                 "the operating line plans the engine's speed for a trace");
   require_option(std::isfinite(v_start), "cycle.v_start", v_start, "must be finite");
   if (trace) trace->speed.validate("speed trace");
   require_positive("driver.k_p", driver.k_p);

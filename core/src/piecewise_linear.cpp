@@ -31,21 +31,5 @@ double PiecewiseLinear::operator()(double t) const {
   return y[k - 1] + w * (y[k] - y[k - 1]);
 }
 
-void Grid2::validate(const std::string& what) const {
-  const auto axis = [&](const std::vector<double>& a, const char* name) {
-    if (a.size() < 2) throw std::invalid_argument(fmt::format("{}: the {} axis needs at least two points", what, name));
-    for (std::size_t k = 0; k < a.size(); ++k) {
-      if (!std::isfinite(a[k])) throw std::invalid_argument(fmt::format("{}: {} point {} is not finite", what, name, k + 1));
-      if (k > 0 && !(a[k] > a[k - 1]))
-        throw std::invalid_argument(fmt::format("{}: {} point {} at {} does not follow {}", what, name, k + 1, a[k], a[k - 1]));
-    }
-  };
-  axis(x, "first");
-  axis(y, "second");
-  if (z.size() != x.size() * y.size())
-    throw std::invalid_argument(fmt::format("{}: {} values for a {}×{} grid", what, z.size(), x.size(), y.size()));
-  for (std::size_t k = 0; k < z.size(); ++k)
-    if (!std::isfinite(z[k])) throw std::invalid_argument(fmt::format("{}: value {} is not finite", what, k + 1));
-}
 
 }  // namespace hmt

@@ -1,3 +1,4 @@
+#include "hmt/engine_speed_plan.hpp"
 #include "hmt/simulation.hpp"
 
 namespace hmt {
@@ -26,7 +27,8 @@ double series_bytes(const WorkCycle& cycle, const SimulationOptions& o) {
 
 SimulationResult<double> simulate(const PowertrainSpec<double>& spec, const WorkCycle& cycle, const SimulationOptions& o) {
   spec.validate();
-  return with_powertrain(spec, [&](const auto& pt) { return simulate<std::decay_t<decltype(pt)>, double>(pt, cycle, o); });
+  const WorkCycle c = with_engine_plan(spec, cycle);
+  return with_powertrain(spec, [&](const auto& pt) { return simulate<std::decay_t<decltype(pt)>, double>(pt, c, o); });
 }
 
 }  // namespace hmt

@@ -27,8 +27,8 @@ CycleEvaluator::CycleEvaluator(const DesignProblem& p, Objective objective)
   if (p.space.vars[5].free)
     throw std::invalid_argument("a cycle design keeps the machine's final drive: fix final_drive in [design]");
   if (objective == Objective::weighted) throw std::invalid_argument("a cycle design minimises loss, engine energy, fuel or size");
-  if (c_.objective == CycleObjective::fuel && !c_.machine.engine.bsfc)
-    throw std::invalid_argument("minimising fuel needs the engine's BSFC map ([engine] bsfc_…)");
+  if (c_.objective == CycleObjective::fuel && !c_.machine.engine.fuel_map)
+    throw std::invalid_argument("minimising fuel needs the engine's fuel map ([engine] fuel_map = \"FILE.csv\", or the inline bsfc_… keys)");
   const Requirements& r = p.req;
   if (c_.speed_error_rms) info_.push_back({"speed_error_rms", "km/h", *c_.speed_error_rms / units::kmh, true});
   if (c_.speed_error_max) info_.push_back({"speed_error_max", "km/h", *c_.speed_error_max / units::kmh, true});

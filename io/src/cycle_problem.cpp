@@ -6,6 +6,7 @@
 #include <fmt/format.h>
 
 #include "hmt/io/csv_rows.hpp"
+#include "hmt/io/engine_maps.hpp"
 #include "hmt/input_file.hpp"
 #include "hmt/io/toml_reader.hpp"
 #include "hmt/options.hpp"
@@ -84,10 +85,26 @@ PiecewiseLinear read_schedule(TableReader& r, const std::string& key, double uni
   return PiecewiseLinear{{0.0}, {v * unit}};
 }
 
+// A data file named by `key`, relative to the problem file.
+std::string read_data_file(TableReader& r, const std::string& key, const char* what, std::string& path) {
+  const std::string name = r.string(key);
+  path = (std::filesystem::path(r.file()).parent_path() / name).string();
+  std::string text, why;
+  if (!read_input_file(path, what, kMaxProblemFileBytes, text, why)) r.fail(key, why);
+  return text;
+}
+
 void read_engine(TableReader e, CycleProblem& p) {
   EngineDynamics& d = p.spec.engine;
-  const std::string model = e.choice("full_load", {"model_two", "table"}, "model_two");
-  if (model == "model_two") {
+  if (e.has("full_load_file")) {
+    if (e.has("full_load")) e.fail("full_load", "give full_load or full_load_file, not both");
+    for (const char* k : {"full_load_rpm", "full_load_Nm", "max_power_kW", "max_power_rpm", "max_torque_rpm"})
+      if (e.has(k)) e.fail(k, "the full-load curve is in full_load_file");
+    std::string path;
+    const std::string text = read_data_file(e, "full_load_file", "full-load file", path);
+    d.full_load = parse_full_load_csv(text, path);
+    p.full_load_file = path;
+  } else if (e.choice("full_load", {"model_two", "table"}, "model_two") == "model_two") {
     EngineModelTwo m;
     m.P_max = e.positive("max_power_kW") * units::kW;
     m.w_pp = e.positive("max_power_rpm") * units::rpm;
@@ -128,14 +145,23 @@ void read_engine(TableReader e, CycleProblem& p) {
     e.fail(e.has("power_kW") ? "power_kW" : "torque_Nm",
            "a steady problem's key: a dynamic engine is given by its full-load curve (full_load, max_power_kW, …)");
   p.machine.engine.power = d.max_power();
-  if (e.has("bsfc_rpm")) {
-    Grid2 g;
+  if (e.has("fuel_map")) {
+    for (const char* k : {"bsfc_rpm", "bsfc_Nm", "bsfc_g_kWh"})
+      if (e.has(k)) e.fail(k, "the fuel map is in fuel_map (give the file or the inline bsfc_… keys, not both)");
+    std::string path;
+    const std::string text = read_data_file(e, "fuel_map", "fuel map", path);
+    FuelMap m = parse_fuel_map_csv(text, path);
+    check_fuel_map(m, d, path);
+    d.fuel_map = m;
+    p.fuel_map_file = path;
+  } else if (e.has("bsfc_rpm")) {
+    FuelMap g;
     const auto w = e.optional_numbers("bsfc_rpm");
     const auto T = e.optional_numbers("bsfc_Nm");
     if (!T) e.fail("bsfc_Nm", "missing (the torque axis of the BSFC map)");
     if (!e.has("bsfc_g_kWh")) e.fail("bsfc_g_kWh", "missing (rows of g/kWh, one per bsfc_rpm)");
-    for (double x : *w) g.x.push_back(x * units::rpm);
-    g.y = *T;
+    for (double x : *w) g.speed.push_back(x * units::rpm);
+    g.torque = *T;
     const auto rows = e.optional_numbers("bsfc_g_kWh");  // flattened row by row
     if (rows->size() != w->size() * T->size())
       e.fail("bsfc_g_kWh", fmt::format("has {} values; a {}×{} map needs {} (row by row, one row per bsfc_rpm)",
@@ -149,8 +175,9 @@ void read_engine(TableReader e, CycleProblem& p) {
     } catch (const std::invalid_argument& x) {
       e.fail("bsfc_rpm", x.what());
     }
-    d.bsfc = g;
+    d.fuel_map = g;
   }
+  p.fuel_density = within(e, "fuel_density_kg_L", p.fuel_density / 1e3, 0.6, 1.1) * 1e3;
   e.done();
   try {
     d.validate();
@@ -261,6 +288,40 @@ void read_simulation(TableReader r, CycleProblem& p, bool has_trace) {
   r.done();
 }
 
+// [control]: how the engine's speed is chosen. The operating line's speed range defaults to
+// what both the fuel map and the full-load curve cover.
+void read_control(TableReader r, CycleProblem& p, bool engine_schedule) {
+  EngineControl& c = p.cycle.control;
+  const std::string s = r.choice("strategy", {"set_speed", "operating_line"}, "set_speed");
+  const EngineDynamics& e = p.spec.engine;
+  double lo = 0.0, hi = 0.0;
+  if (e.fuel_map) {
+    lo = e.fuel_map->speed.front();
+    hi = e.fuel_map->speed.back();
+    if (!e.model_two) {
+      lo = std::max(lo, e.full_load.x.front());
+      hi = std::min(hi, e.full_load.x.back());
+    }
+  }
+  c.omega_lo = within(r, "min_speed_rpm", lo / units::rpm, 1.0, 1e5) * units::rpm;
+  c.omega_hi = within(r, "max_speed_rpm", hi / units::rpm, 1.0, 1e5) * units::rpm;
+  c.rate = within(r, "speed_rate_rpm_per_s", c.rate / units::rpm, 1.0, 1e5) * units::rpm;
+  c.reserve = within(r, "power_reserve_pct", c.reserve * 100.0, 0.0, 100.0) / 100.0;
+  if (s == "operating_line") {
+    if (!e.fuel_map) r.fail("strategy", "the operating line is the fuel map's: give [engine] fuel_map = \"FILE.csv\"");
+    if (!p.cycle.trace) r.fail("strategy", "the operating line plans the engine's speed for a trace: give [cycle] trace");
+    if (engine_schedule) r.fail("strategy", "the operating line plans the engine's speed: [cycle] engine_rpm is set_speed's");
+    if (!(c.omega_hi > c.omega_lo))
+      r.fail("max_speed_rpm", fmt::format("must be above min_speed_rpm ({:.0f} rpm)", c.omega_lo / units::rpm));
+  }
+  r.done();
+  try {
+    set_strategy(p, s == "operating_line" ? EngineControl::Strategy::operating_line : EngineControl::Strategy::set_speed);
+  } catch (const std::invalid_argument& x) {
+    r.fail("strategy", x.what());
+  }
+}
+
 void read_cycle(TableReader r, CycleProblem& p) {
   Schedules& s = p.cycle.schedules;
   const double w_default = p.machine.engine.speed;
@@ -304,6 +365,15 @@ void read_cycle(TableReader r, CycleProblem& p) {
 }
 
 }  // namespace
+
+void set_strategy(CycleProblem& p, EngineControl::Strategy s) {
+  EngineControl& c = p.cycle.control;
+  c.strategy = s;
+  if (s == EngineControl::Strategy::set_speed) return;
+  if (!p.spec.engine.fuel_map) throw std::invalid_argument("the operating line needs the engine's fuel map ([engine] fuel_map)");
+  if (!p.cycle.trace) throw std::invalid_argument("the operating line plans the engine's speed for a trace");
+  if (c.line.power.empty()) c.line = min_fuel_line(p.spec.engine, c.omega_lo, c.omega_hi);
+}
 
 void parse_trace_csv(const std::string& text, const std::string& path, WorkCycle& cycle) {
   CsvRows rows(text, path);
@@ -378,6 +448,8 @@ CycleProblem parse_cycle_problem(const std::string& text, const std::string& pat
   static const toml::table empty;
   read_simulation(top.has("simulation") ? top.table("simulation") : TableReader(empty, path, "simulation"), p, has_trace);
   if (!(p.cycle.t_end > 0)) p.cycle.t_end = t_trace;
+  read_control(top.has("control") ? top.table("control") : TableReader(empty, path, "control"), p,
+               top.table("cycle").has("engine_rpm"));
   top.done();
   try {
     p.spec.validate();
@@ -389,7 +461,9 @@ CycleProblem parse_cycle_problem(const std::string& text, const std::string& pat
     // A trace the vehicle cannot reach at all: above the lossless top speed at the set speed.
     const auto& c = p.spec.transmission.circuit;
     if (auto oc = std::get_if<OutputCoupled<double>>(&c)) {
-      const double w_set = p.cycle.schedules.engine_speed.max_value();
+      const double w_set = p.cycle.control.strategy == EngineControl::Strategy::operating_line
+                               ? p.cycle.control.omega_hi
+                               : p.cycle.schedules.engine_speed.max_value();
       const double v_top = std::abs(lockup_ratio(*oc)) * w_set * p.spec.vehicle.wheel_radius / p.spec.vehicle.final_drive;
       const double v_max = std::max(p.cycle.trace->speed.max_value(), -p.cycle.trace->speed.min_value());
       if (v_max > v_top * 1.0001)

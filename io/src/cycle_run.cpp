@@ -1,6 +1,8 @@
 #include "hmt/io/cycle_run.hpp"
 
+#include <algorithm>
 #include <chrono>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
@@ -46,6 +48,47 @@ void write_series_csv(std::ostream& out, const CycleRun& run) {
   }
 }
 
+FuelFigures fuel_figures(const CycleProblem& p, const CycleTotals<double>& T) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  FuelFigures f{"no_map", nan, nan, nan, nan};
+  if (!p.spec.engine.fuel_map) return f;
+  f.fuel_g = T.E[energy::fuel] * 1e3;
+  const double d = T.E[energy::distance];
+  if (d >= 1.0) f.L_per_100km = (f.fuel_g * 1e-3 / p.fuel_density * 1e3) / (d / 1e5);
+  if (T.E[energy::engine] > 0) f.bsfc_mean = f.fuel_g / (T.E[energy::engine] / 3.6e6);
+  f.outside_share = T.fuelled_time > 0 ? T.fuel_outside_time / T.fuelled_time : 0.0;
+  f.status = f.outside_share > 0 ? "outside_map" : "ok";
+  return f;
+}
+
+nlohmann::json control_json(const CycleProblem& p) {
+  const EngineControl& c = p.cycle.control;
+  nlohmann::json j;
+  j["strategy"] = c.strategy == EngineControl::Strategy::operating_line ? "operating_line" : "set_speed";
+  if (const auto& m = p.spec.engine.fuel_map) {
+    j["fuel_map"] = {{"file", p.fuel_map_file.empty() ? "inline bsfc_… keys" : p.fuel_map_file},
+                     {"basis", m->basis == FuelMap::Basis::rate ? "fuel_g_per_s" : "fuel_g_per_kWh"},
+                     {"points", m->z.size()},
+                     {"above_full_load", m->above_full_load}};
+  }
+  if (c.strategy == EngineControl::Strategy::operating_line) {
+    const OperatingLine& l = c.line;
+    nlohmann::json P = nlohmann::json::array(), w = P, T = P, b = P;
+    for (std::size_t k = 0; k < l.power.size(); ++k) {
+      P.push_back(l.power[k] / units::kW);
+      w.push_back(l.speed[k] / units::rpm);
+      T.push_back(l.torque[k]);
+      b.push_back(l.fuel_rate[k] / l.power[k] * 3.6e9);
+    }
+    j["min_speed_rpm"] = c.omega_lo / units::rpm;
+    j["max_speed_rpm"] = c.omega_hi / units::rpm;
+    j["speed_rate_rpm_per_s"] = c.rate / units::rpm;
+    j["power_reserve_pct"] = c.reserve * 100.0;
+    j["operating_line"] = {{"power_kW", P}, {"speed_rpm", w}, {"torque_Nm", T}, {"bsfc_g_kWh", b}};
+  }
+  return j;
+}
+
 nlohmann::json totals_json(const CycleProblem& p, const CycleRun& run) {
   const CycleTotals<double>& T = run.result.totals;
   nlohmann::json losses = nlohmann::json::object();
@@ -86,7 +129,13 @@ nlohmann::json totals_json(const CycleProblem& p, const CycleRun& run) {
   j["pump_speed_max_rpm"] = T.omega_1_max / units::rpm;
   j["motor_speed_max_rpm"] = T.omega_2_max / units::rpm;
   j["engine_speed_min_rpm"] = T.omega_e_min / units::rpm;
-  if (p.spec.engine.bsfc) j["fuel_g"] = T.E[energy::fuel] * 1e3;
+  const FuelFigures f = fuel_figures(p, T);
+  j["fuel_status"] = f.status;
+  j["fuel_g"] = number_or_null(f.fuel_g);
+  j["fuel_L_per_100km"] = number_or_null(f.L_per_100km);
+  j["bsfc_mean_g_kWh"] = number_or_null(f.bsfc_mean);
+  j["fuel_density_kg_L"] = p.fuel_density / 1e3;
+  j["fuel_outside_map_share"] = number_or_null(f.outside_share);
   j["steps"] = run.result.stats.steps;
   j["halvings"] = run.result.stats.halvings;
   j["rhs_evaluations"] = run.result.stats.rhs;
@@ -101,6 +150,7 @@ nlohmann::json run_json(const CycleProblem& p, const CycleRun& run) {
   j["status"] = to_string(run.result.status);
   if (!run.result.message.empty()) j["message"] = run.result.message;
   j["totals"] = totals_json(p, run);
+  j["engine_control"] = control_json(p);
   nlohmann::json cols = nlohmann::json::array();
   for (const auto& c : run.result.columns) cols.push_back(c.name);
   nlohmann::json rows = nlohmann::json::array();
@@ -123,8 +173,27 @@ std::string cycle_summary(const CycleProblem& p, const CycleRun& run) {
   o << fmt::format("  run      {:.1f} s in {} steps ({} halved), {:.3f} s wall, {:.0f}× real time, status {}\n", T.t_end,
                    run.result.stats.steps, run.result.stats.halvings, run.wall_s, run.wall_s > 0 ? T.t_end / run.wall_s : 0.0,
                    to_string(run.result.status));
-  o << fmt::format("  engine   {:.1f} kJ delivered{}\n", E / 1e3,
-                   p.spec.engine.bsfc ? fmt::format(", {:.1f} g fuel", T.E[energy::fuel] * 1e3) : "");
+  const EngineControl& ctl = p.cycle.control;
+  if (ctl.strategy == EngineControl::Strategy::operating_line)
+    o << fmt::format("  engine   {:.1f} kJ delivered; speed on the fuel map's minimum-fuel line ({:.0f}–{:.0f} rpm, "
+                     "≤ {:.0f} rpm/s, {:.0f} % power reserve), at least {:.0f} rpm\n",
+                     E / 1e3, ctl.omega_lo / units::rpm, ctl.omega_hi / units::rpm, ctl.rate / units::rpm, 100 * ctl.reserve,
+                     T.omega_e_min / units::rpm);
+  else
+    o << fmt::format("  engine   {:.1f} kJ delivered at its set speed\n", E / 1e3);
+  const FuelFigures f = fuel_figures(p, T);
+  const auto num = [](double x, const char* spec) { return std::isfinite(x) ? fmt::format(fmt::runtime(spec), x) : std::string("-"); };
+  if (const auto& m = p.spec.engine.fuel_map) {
+    o << fmt::format("  fuel     {} g, {} L/100 km (at {:.3f} kg/L), mean BSFC {} g/kWh; none while motored (fuel cut)\n",
+                     num(f.fuel_g, "{:.1f}"), num(f.L_per_100km, "{:.2f}"), p.fuel_density / 1e3, num(f.bsfc_mean, "{:.1f}"));
+    o << fmt::format("  map      {}: {} points{}; outside it {:.1f} % of the fuelled time{}\n",
+                     p.fuel_map_file.empty() ? std::string("inline bsfc_… keys") : std::filesystem::path(p.fuel_map_file).filename().string(),
+                     m->z.size(),
+                     m->above_full_load > 0 ? fmt::format(", {} above the full-load curve (not operating points)", m->above_full_load) : "",
+                     100 * f.outside_share, f.outside_share > 0 ? " (its edge values stood in)" : "");
+  } else {
+    o << "  fuel     - (no fuel map: give [engine] fuel_map)\n";
+  }
   o << fmt::format("  trans.   {:.1f} kJ in, {:.1f} kJ out, {:.1f} kJ back from the wheels, losses {:.1f} kJ, η_cycle {:.4f}\n",
                    T.E[energy::trans_in] / 1e3, T.E[energy::trans_out] / 1e3, T.E[energy::trans_back] / 1e3,
                    T.loss_transmission / 1e3, T.eta_cycle);
@@ -216,9 +285,77 @@ std::optional<std::vector<std::string>> plot_cycle(const CycleProblem& p, const 
      << "set datafile separator whitespace\nunset xlabel\nset ylabel 'energy [kJ]'\nset style fill solid 0.6\nset boxwidth 0.7\n"
      << "set xtics rotate by -45 noenhanced\nunset key\n"
      << fmt::format("plot '{}' using 0:2:xtic(1) with boxes\n", energy_dat);
+  std::vector<std::string> pngs{series, energy};
+  if (const auto& m = p.spec.engine.fuel_map) {
+    // The engine's map: BSFC contours within the full-load curve, the curve, the operating
+    // line (under that strategy) and where the engine ran (fuelled points of the series).
+    const std::string map_dat = prefix + "_engine_map.dat", curves_dat = prefix + "_engine_curves.dat",
+                      contours_dat = prefix + "_engine_contours.dat", map_png = prefix + "_engine_map.png";
+    const EngineDynamics& e = p.spec.engine;
+    {
+      std::ofstream d(map_dat);
+      for (std::size_t i = 0; i < m->speed.size(); ++i) {
+        const double w = m->speed[i];
+        for (std::size_t j = 0; j < m->torque.size(); ++j) {
+          const double T = m->torque[j];
+          // The whole grid (gnuplot contours a full grid only); above the full-load curve it is painted over.
+          const double b = T > 0 ? m->rate(w, T) / (T * w) * 3.6e9 : 1e4;
+          d << fmt::format("{:.6g} {:.6g} {:.6g}\n", w / units::rpm, T, std::min(b, 1e4));
+        }
+        d << "\n";
+      }
+    }
+    {
+      std::ofstream d(curves_dat);
+      const double lo = m->speed.front(), hi = m->speed.back();
+      for (int k = 0; k <= 200; ++k) {
+        const double w = lo + (hi - lo) * k / 200;
+        d << fmt::format("{:.6g} {:.6g}\n", w / units::rpm, e.full_load_torque(w));
+      }
+      d << "\n\n";
+      const OperatingLine& l = p.cycle.control.line;
+      if (p.cycle.control.strategy == EngineControl::Strategy::operating_line)
+        for (std::size_t k = 0; k < l.power.size(); ++k) d << fmt::format("{:.6g} {:.6g}\n", l.speed[k] / units::rpm, l.torque[k]);
+      else
+        d << "NaN NaN\n";
+      // Where the engine ran: its fuelled points of the series.
+      d << "\n\n";
+      const auto& cols = run.result.columns;
+      const auto col = [&](const char* n) {
+        return std::size_t(std::find_if(cols.begin(), cols.end(), [&](const SeriesColumn& x) { return x.name == n; }) - cols.begin());
+      };
+      const std::size_t nc = cols.size(), i_w = col("engine_rpm"), i_T = col("T_engine_Nm"), i_u = col("fuel_fraction");
+      bool any = false;
+      if (i_w < nc && i_T < nc && i_u < nc)
+        for (std::size_t r = 0; r + 1 <= run.result.rows.size() / nc; ++r) {
+          const double* row = run.result.rows.data() + r * nc;
+          if (row[i_u] > 0 && row[i_T] > 0) {
+            d << fmt::format("{:.6g} {:.6g}\n", row[i_w] / cols[i_w].unit, row[i_T] / cols[i_T].unit);
+            any = true;
+          }
+        }
+      if (!any) d << "NaN NaN\n";
+    }
+    gp << "reset\nset datafile missing 'NaN'\nset datafile separator whitespace\nset datafile nocolumnheaders\n"
+       << "set contour base\nset cntrparam levels discrete 205,210,215,220,230,240,250,270,300,350,420\nunset surface\n"
+       << fmt::format("set table '{}'\nsplot '{}' using 1:2:3 with lines notitle\nunset table\nunset contour\n", contours_dat, map_dat)
+       << "set terminal pngcairo size 1000,700 font 'sans,10'\n"
+       << fmt::format("set output '{}'\nset title \"Engine map and operating points — {}\" noenhanced\n", map_png, title)
+       << "set xlabel 'engine speed [rpm]'\nset ylabel 'brake torque [N·m]'\nset grid\nset key below horizontal\n"
+       << fmt::format("set xrange [{:.0f}:{:.0f}]\nset yrange [0:{:.0f}]\n", m->speed.front() / units::rpm, m->speed.back() / units::rpm,
+                       1.08 * m->torque.back())
+       << fmt::format("plot '{0}' using 1:2 with lines lc rgb '#999999' title 'BSFC [g/kWh]', "
+                      "'{0}' using 1:2:3 every 25 with labels font ',8' tc rgb '#555555' notitle, "
+                      "'{1}' index 0 using 1:2:({2:.6g}) with filledcurves lc rgb 'white' fs solid 1.0 notitle, "
+                      "'{1}' index 0 using 1:2 with lines lw 3 lc rgb 'black' title 'full load', "
+                      "'{1}' index 2 using 1:2 with points pt 7 ps 0.4 lc rgb '#1f77b4' title 'engine (fuelled, every output interval)', "
+                      "'{1}' index 1 using 1:2 with lines lw 3 lc rgb '#d62728' title 'minimum-fuel line'\n",
+                      contours_dat, curves_dat, 1.08 * m->torque.back());
+    pngs.push_back(map_png);
+  }
   gp.close();
   if (!run_gnuplot(script, why)) return std::nullopt;
-  return std::vector<std::string>{series, energy};
+  return pngs;
 }
 
 }  // namespace hmt::io

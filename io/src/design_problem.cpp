@@ -514,7 +514,7 @@ DesignFile parse_design_problem(const std::string& text, const std::string& path
       p.cycle->objective = m == "engine_energy" ? design::CycleObjective::engine_energy
                            : m == "fuel"        ? design::CycleObjective::fuel
                                                 : design::CycleObjective::loss;
-      if (m == "fuel" && !p.cycle->machine.engine.bsfc) o.fail("minimise", "fuel needs the engine's BSFC map in [engine]");
+      if (m == "fuel" && !p.cycle->machine.engine.fuel_map) o.fail("minimise", "fuel needs the engine's fuel map in [engine] (fuel_map = \"FILE.csv\" or the bsfc_… keys)");
     } else {
     const std::string m = o.choice("minimise", {"loss", "size", "weighted"}, "loss");
     p.objective = m == "loss" ? design::Objective::loss : m == "size" ? design::Objective::size : design::Objective::weighted;

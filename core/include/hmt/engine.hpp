@@ -20,12 +20,13 @@
 //
 // Accessory torque (thesis eq 93): M_a = a_0 + a_1·ω  (a_0 = 20 N·m, a_1 = 0.0126 N·m·s/rad).
 //
-// Fuel: with a BSFC map b(ω, T) [kg/J], the fuel rate is b·T·ω while the brake power is
-// positive, zero otherwise (fuel cut when motoring). Part-load fuel follows the map's
-// lowest-torque row; give that row at a small torque, where BSFC is high.
+// Fuel (fuel_map.hpp): with a map, the fuel rate at (ω, T) while the brake power is positive,
+// zero otherwise (fuel cut when motoring). Outside the map its edge values hold, and the
+// simulator counts the fuelled time spent there (fuel_status).
 #include <optional>
 #include <string>
 
+#include "hmt/fuel_map.hpp"
 #include "hmt/piecewise_linear.hpp"
 
 namespace hmt {
@@ -58,7 +59,7 @@ struct EngineDynamics {
   double accessory_0 = 20.0;                // a_0 [N·m]
   double accessory_1 = 0.0126;              // a_1 [N·m·s/rad]
   Governor governor{};
-  std::optional<Grid2> bsfc;                // ω [rad/s] × T [N·m] → BSFC [kg/J]
+  std::optional<FuelMap> fuel_map;          // fuel over ω × T, as BSFC or as a rate
   bool operator==(const EngineDynamics&) const = default;
 
   // Throws std::invalid_argument naming the field (a curve without points, ω_pt ≥ ω_pp, …).
@@ -93,9 +94,8 @@ struct EngineDynamics {
   }
   // Fuel mass rate [kg/s] at brake torque T and speed ω.
   template <class V> V fuel_rate(const V& w, const V& T) const {
-    if (!bsfc) return num::constant<V>(0.0);
-    const V P = V(T * w);
-    return num::select(num::gt(P, num::constant<V>(0.0)), V(bsfc->at(w, T) * P), num::constant<V>(0.0));
+    if (!fuel_map) return num::constant<V>(0.0);
+    return fuel_map->rate(w, T);
   }
   // Speed of peak power (model two: ω_pp; a table: the breakpoint of highest T·ω).
   double rated_speed() const;

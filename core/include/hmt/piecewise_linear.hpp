@@ -33,16 +33,6 @@ struct PiecewiseLinear {
   template <class V> V at(const V& v) const;
 };
 
-// A function of two variables on a rectangular grid (a BSFC map over speed × torque),
-// bilinear inside, held at the edges outside.
-struct Grid2 {
-  std::vector<double> x, y;  // axes, strictly increasing, at least two points each
-  std::vector<double> z;     // z[i*y.size() + j] at (x[i], y[j])
-  bool operator==(const Grid2&) const = default;
-  void validate(const std::string& what) const;
-  template <class V> V at(const V& u, const V& w) const;
-};
-
 // The table (x[k], y[k]), k < n, at any scalar: a branchless scan over the segments
 // (tables of a few dozen points); inside segment k the line through its ends.
 template <class V> V interpolate(const double* x, const double* y, std::size_t n, const V& v) {
@@ -57,31 +47,6 @@ template <class V> V interpolate(const double* x, const double* y, std::size_t n
   return r;
 }
 
-// Hat function of breakpoint i of x at v: 1 at x[i], 0 at its neighbours, the end
-// breakpoints held beyond the axis (the weights of linear interpolation sum to 1).
-template <class V> V hat(const double* x, std::size_t n, std::size_t i, const V& v) {
-  const V one = num::constant<V>(1.0), zero = num::constant<V>(0.0);
-  V r = num::select(num::le(v, num::constant<V>(x[i])), one, zero);  // left half
-  if (i > 0) {
-    const V up = V(v - x[i - 1]) / (x[i] - x[i - 1]);
-    r = num::select(num::le(v, num::constant<V>(x[i - 1])), zero, num::select(num::le(v, num::constant<V>(x[i])), up, r));
-  }
-  if (i + 1 < n) {
-    const V down = V(x[i + 1] - v) / (x[i + 1] - x[i]);
-    r = num::select(num::gt(v, num::constant<V>(x[i])), num::select(num::ge(v, num::constant<V>(x[i + 1])), zero, down), r);
-  } else {
-    r = num::select(num::gt(v, num::constant<V>(x[i])), one, r);
-  }
-  return r;
-}
-
 template <class V> V PiecewiseLinear::at(const V& v) const { return interpolate(x.data(), y.data(), x.size(), v); }
-
-template <class V> V Grid2::at(const V& u, const V& w) const {
-  V r = num::constant<V>(0.0);
-  for (std::size_t i = 0; i < x.size(); ++i)
-    r = r + hat(x.data(), x.size(), i, u) * interpolate(y.data(), z.data() + i * y.size(), y.size(), w);
-  return r;
-}
 
 }  // namespace hmt

@@ -72,6 +72,9 @@ template <class V> struct CycleTotals {
   double rollback = 0;   // [m]
   // At step ends where no limit holds (where the machine can follow): their time and Σ e²·dt.
   double free_time = 0, free_error_sq = 0;
+  // With a fuel map, at step ends: the time the engine is fuelled (brake power > 0), and within
+  // it the time at a point outside the map (its edge values then stand in: fuel_status).
+  double fuelled_time = 0, fuel_outside_time = 0;
   double dp_max = 0, omega_1_max = 0, omega_2_max = 0, relief_flow_max = 0;  // at step ends
   double speed_error_max = 0;  // [m/s]
   double omega_e_min = 0;
@@ -385,6 +388,19 @@ std::array<SimulationResult<lane_scalar_t<V>>, detail::lanes_of<V>> simulate_lan
   double last_dir = 1.0;  // the trace's direction when it last moved (rollback at its standstills)
   const auto track = [&](double t, double dt) {
     const UnitSpeeds<V> w = unit_speeds(pt.circuit, y[state::omega_e], y[state::omega_o]);
+    if (pt.engine.fuel_map && dt > 0.0) {
+      const Commands<V> c = cycle_commands(pt, cycle, t, y.data());
+      const V u = num::clamp(pt.engine.governor_raw(y[state::omega_e], c.omega_set, y[state::governor]), num::constant<V>(0.0),
+                             num::constant<V>(1.0));
+      const V T_e = pt.engine.torque(y[state::omega_e], u);
+      for (int k = 0; k < L; ++k) {
+        if (!alive[k]) continue;
+        const double we = num::to_double(y[state::omega_e], k), Te = num::to_double(T_e, k);
+        if (!(we * Te > 0.0)) continue;
+        res[k].totals.fuelled_time += dt;
+        if (!pt.engine.fuel_map->inside(we, Te)) res[k].totals.fuel_outside_time += dt;
+      }
+    }
     const V relief = pt.loop.relief_flow(y[state::dp]);
     const double v_ref = cycle.trace ? cycle.trace->speed(t) : 0.0;
     if (cycle.trace && dt > 0.0) {

@@ -41,6 +41,7 @@
 // the brakes hold the vehicle rolls back (reported).
 #include <optional>
 
+#include "hmt/operating_line.hpp"
 #include "hmt/piecewise_linear.hpp"
 
 namespace hmt {
@@ -73,6 +74,9 @@ struct WorkCycle {
   Schedules schedules;            // with a trace, its ε schedules are not used
   std::optional<Trace> trace;
   Driver driver;
+  // How the engine's set speed is chosen: schedules.engine_speed (set_speed), or planned from
+  // the trace on the operating line (engine_speed_plan.hpp; with_engine_plan fills the schedule).
+  EngineControl control;
   double t_end = 0;               // [s]
   double v_start = 0;             // initial vehicle speed [m/s] (a trace starts at its own)
   // How the run starts: at_rest — vehicle at v_start, no loop pressure, engine at its set

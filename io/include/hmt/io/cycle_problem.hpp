@@ -22,6 +22,8 @@ struct CycleProblem {
   SimulationOptions options;    // step and output interval (no progress, no cancel)
   bool error_estimate = true;   // [simulation] error_estimate: a second run at twice the step (step_error_estimate)
   std::string trace_file;       // the trace as found (relative paths resolved), or empty
+  std::string fuel_map_file, full_load_file;  // [engine] data files as found, or empty
+  double fuel_density = 835.0;  // [kg/m³] of the fuel ([engine] fuel_density_kg_L; diesel EN 590: 820–845)
   nlohmann::json echo;          // the file's own tables, as read
 };
 
@@ -31,6 +33,11 @@ inline const std::vector<std::string> kDesignTables = {"design", "objective", "r
 // `other_tables`: top-level keys another reader takes (a design problem's [design], …).
 CycleProblem parse_cycle_problem(const std::string& text, const std::string& path,
                                  const std::vector<std::string>& other_tables = {});
+
+// The engine control strategy (the command line's --strategy): the operating line (computed
+// from the fuel map here, once) or the set speed. Throws std::invalid_argument without a fuel
+// map or a trace for the operating line.
+void set_strategy(CycleProblem& p, EngineControl::Strategy s);
 
 // The trace CSV (`t_s, v_kmh`, optional `grade_pct`, `F_kN`; '#' lines are comments) into
 // the cycle's trace and its grade and load schedules. ProblemError names file, line, column.

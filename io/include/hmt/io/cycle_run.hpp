@@ -26,6 +26,18 @@ struct CycleRun {
 CycleRun run_cycle(const CycleProblem& p, std::function<void(double)> progress = {},
                    const std::atomic<bool>* cancel = nullptr);
 
+// The fuel figures of a run: status "ok", "outside_map" (the engine ran outside the map for
+// a share of its fuelled time) or "no_map" (then the numbers are NaN); fuel [g], per 100 km
+// of path at the problem's fuel density, and the mean BSFC over the engine's positive work.
+struct FuelFigures {
+  std::string status;
+  double fuel_g, L_per_100km, bsfc_mean, outside_share;
+};
+FuelFigures fuel_figures(const CycleProblem& p, const CycleTotals<double>& T);
+// The engine's control: strategy, the fuel map's provenance and, on the operating line, the
+// line itself (power_kW, speed_rpm, torque_Nm, bsfc_g_kWh) and its limits.
+nlohmann::json control_json(const CycleProblem& p);
+
 // The time series, one row per output interval, in the units named in the header.
 void write_series_csv(std::ostream& out, const CycleRun& run);
 // The totals (contract of `hmt simulate --format json`): t_end_s, E_engine_J, E_out_J,
