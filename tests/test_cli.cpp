@@ -760,7 +760,12 @@ TEST_CASE("hmt simulate runs the shipped cycle problems: JSON totals with the co
       names.push_back(e.path().stem().string());
   std::sort(names.begin(), names.end());
   REQUIRE(names.size() >= 10);
+  // Under the sanitizers (CI time) the problems that cover the code paths: a bus with its fuel
+  // map, the hill start, the reversing loader, the slipping tractor, a thesis schedule.
+  const std::vector<std::string> sanitized = {"sort1_bus", "hill_start_bus", "wheel_loader_short_loading", "tractor_field_pass",
+                                              "thesis_scenario_1"};
   for (const std::string& name_s : names) {
+    if (kSanitized && std::find(sanitized.begin(), sanitized.end(), name_s) == sanitized.end()) continue;
     const char* name = name_s.c_str();
     const bool trace = read(fs::path(HMT_SOURCE_DIR) / "problems" / (name_s + ".toml")).find("\ntrace = ") != std::string::npos;
     INFO(name);
@@ -849,6 +854,7 @@ TEST_CASE("hmt simulate --strategy operating_line burns less than set_speed on e
   std::sort(names.begin(), names.end());
   REQUIRE(names.size() >= 6);
   for (const std::string& name : names) {
+    if (kSanitized && name != "sort1_bus" && name != "hill_start_bus") continue;  // CI time: the same paths
     INFO(name);
     std::map<std::string, nlohmann::json> j;
     for (const char* s : {"set_speed", "operating_line"}) {
@@ -1344,5 +1350,39 @@ TEST_CASE("hmt optimise over 2 MPI ranks (starts, tooth pairs, Pareto points' st
     }
     CHECK(a == b);  // every start, pair, point and lattice point, bit for bit (parsed doubles round-trip)
     CHECK(!a["objective"].is_null());
+  }
+}
+
+TEST_CASE("Keys beyond their physical range are refused in one line naming the key (the fuzz run's cases)", "[cli][errors]") {
+  // Each had run into a NaN, an -inf in a file or a half-minute optimisation of an absurd machine.
+  struct Case {
+    const char* command;
+    const char* file;
+    std::string from, to, says;
+  };
+  const std::vector<Case> cases = {
+      {"study power-range", "thesis_power_range.toml", "k_p = 1.0", "k_p = 1e308", "gears.k_p = 1e+308"},
+      {"study power-range", "thesis_power_range.toml", "eta_hm = 0.88", "eta_hm = 1e-308", "pump.loss.eta_hm = 1e-308"},
+      {"steady", "thesis_output_coupled.toml", "k_p = 1.0", "k_p = 1e308", "gears.k_p = 1e+308"},
+      {"ranges", "tractor_two_range_topology.toml", "displacement_cm3 = 150.0", "displacement_cm3 = 1.79e308",
+       "pump.displacement_cm3 = 1.79e+308"},
+      {"optimise", "wheel_loader_cycle_design.toml", "max_power_kW = ", "max_power_kW = 1.5e8 #", "engine.max_power_kW = 150000000"},
+  };
+  for (const Case& c : cases) {
+    INFO(c.command << " " << c.file << ": " << c.to);
+    std::string text = read(fs::path(HMT_SOURCE_DIR) / "problems" / c.file);
+    const std::size_t at = text.find(c.from);
+    REQUIRE(at != std::string::npos);
+    text.replace(at, c.from.size(), c.to);
+    // Relative data files (traces, engine maps) resolve from the shipped folder.
+    text = std::regex_replace(text, std::regex("\"(cycles|engines)/"), "\"" + std::string(HMT_SOURCE_DIR) + "/problems/$1/");
+    const fs::path f = write(std::string("range_") + c.file, text);
+    const Run r = hmt(std::string(c.command) + " " + f.string() + " --out-dir " + (temp_dir() / "range_out").string());
+    INFO(r.out);
+    CHECK(r.code == 2);
+    CHECK(r.out.find(c.says) != std::string::npos);
+    const bool says_range = r.out.find("physical range") != std::string::npos || r.out.find("at least 0.01") != std::string::npos;
+    CHECK(says_range);
+    CHECK(std::count(r.out.begin(), r.out.end(), '\n') <= 1);
   }
 }

@@ -21,6 +21,7 @@ double nonnegative(TableReader& r, const std::string& key, double fallback) {
   const auto v = r.optional_number(key);
   if (!v) return fallback;
   if (*v < 0.0) r.fail(key, "must not be negative");
+  if (*v > 1e12) r.fail(key, "must be at most 1e12 (its physical range)");
   return *v;
 }
 // An optional number in [lo, hi] (its physical range), or the fallback.
@@ -106,9 +107,9 @@ void read_engine(TableReader e, CycleProblem& p) {
     p.full_load_file = path;
   } else if (e.choice("full_load", {"model_two", "table"}, "model_two") == "model_two") {
     EngineModelTwo m;
-    m.P_max = e.positive("max_power_kW") * units::kW;
-    m.w_pp = e.positive("max_power_rpm") * units::rpm;
-    m.w_pt = e.positive("max_torque_rpm") * units::rpm;
+    m.P_max = e.positive("max_power_kW", 1e5) * units::kW;
+    m.w_pp = e.positive("max_power_rpm", 1e5) * units::rpm;
+    m.w_pt = e.positive("max_torque_rpm", 1e5) * units::rpm;
     if (!(m.w_pt < m.w_pp)) e.fail("max_torque_rpm", "must be below max_power_rpm (model two peaks torque before power)");
     d.model_two = m;
   } else {
@@ -123,7 +124,7 @@ void read_engine(TableReader e, CycleProblem& p) {
   } else {
     d.drag = PiecewiseLinear{{0.0}, {nonnegative(e, "motoring_Nm", 0.0)}};
   }
-  d.inertia = e.optional_positive("inertia_kgm2").value_or(1.0);
+  d.inertia = e.optional_positive("inertia_kgm2", 1e6).value_or(1.0);
   if (auto a = e.optional_number("accessory_Nm")) d.accessory_0 = *a;
   if (auto a = e.optional_number("accessory_Nm_per_rad_s")) d.accessory_1 = *a;
   const std::string gov = e.choice("governor", {"pi", "droop"}, "pi");
@@ -140,7 +141,7 @@ void read_engine(TableReader e, CycleProblem& p) {
     if (e.has("droop")) e.fail("droop", "a droop governor's key, but governor = \"pi\"");
   }
   // The steady keys: the set speed (unless a schedule gives it) and the rated power.
-  p.machine.engine.speed = e.optional_positive("speed_rpm").value_or(d.rated_speed() / units::rpm) * units::rpm;
+  p.machine.engine.speed = e.optional_positive("speed_rpm", 1e5).value_or(d.rated_speed() / units::rpm) * units::rpm;
   if (e.has("power_kW") || e.has("torque_Nm"))
     e.fail(e.has("power_kW") ? "power_kW" : "torque_Nm",
            "a steady problem's key: a dynamic engine is given by its full-load curve (full_load, max_power_kW, …)");
@@ -206,7 +207,7 @@ void read_inertia(TableReader r, Inertias& in, double& engine, double& wheels) {
 
 void read_vehicle(TableReader r, CycleProblem& p) {
   VehicleDynamics& v = p.spec.vehicle;
-  v.mass = r.positive("mass_kg");
+  v.mass = r.positive("mass_kg", 1e7);
   v.rolling_resistance = nonnegative(r, "rolling_resistance", 0.0);
   v.cd_a = nonnegative(r, "cd_A_m2", 0.0);
   v.air_density = nonnegative(r, "air_density_kgm3", 1.2);
@@ -215,25 +216,25 @@ void read_vehicle(TableReader r, CycleProblem& p) {
   v.wheel_viscous = nonnegative(r, "wheel_viscous_Nms", 0.0);
   v.wheel_coulomb = nonnegative(r, "wheel_coulomb_Nm", 0.0);
   v.brake_torque_max = nonnegative(r, "brake_torque_Nm", 0.0);
-  v.still_speed = r.optional_positive("still_speed_kmh").value_or(0.036) * units::kmh;
+  v.still_speed = r.optional_positive("still_speed_kmh", 10.0).value_or(0.036) * units::kmh;
   const std::string tyre = r.choice("tyre", {"rolling", "slip"}, "rolling");
   v.tyre.slip = tyre == "slip";
   if (v.tyre.slip) {
-    v.tyre.normal_force = r.optional_positive("tyre_normal_force_kN").value_or(v.mass * kGravity / units::kN) * units::kN;
-    v.tyre.k = r.optional_positive("tyre_k").value_or(10.0);
-    v.tyre.e = r.optional_positive("tyre_e_kmh").value_or(0.36) * units::kmh;
+    v.tyre.normal_force = r.optional_positive("tyre_normal_force_kN", 1e6).value_or(v.mass * kGravity / units::kN) * units::kN;
+    v.tyre.k = r.optional_positive("tyre_k", 1e4).value_or(10.0);
+    v.tyre.e = r.optional_positive("tyre_e_kmh", 100.0).value_or(0.36) * units::kmh;
   } else {
     for (const char* k : {"tyre_normal_force_kN", "tyre_k", "tyre_e_kmh"})
       if (r.has(k)) r.fail(k, "a slip-tyre key, but tyre = \"rolling\"");
   }
   if (r.has("draft")) {
     TableReader d = r.table("draft");
-    v.draft.F_i = d.optional_positive("F_i").value_or(1.0);
+    v.draft.F_i = d.optional_positive("F_i", 100.0).value_or(1.0);
     v.draft.A = nonnegative(d, "A_N", 0.0);
     v.draft.B = nonnegative(d, "B_N_h_km", 0.0);
     v.draft.C = nonnegative(d, "C_N_h2_km2", 0.0);
-    v.draft.width = d.positive("width");
-    v.draft.depth = d.optional_positive("depth_cm").value_or(1.0);
+    v.draft.width = d.positive("width", 1e3);
+    v.draft.depth = d.optional_positive("depth_cm", 1e3).value_or(1.0);
     d.done();
   }
   r.done();
@@ -241,27 +242,27 @@ void read_vehicle(TableReader r, CycleProblem& p) {
 
 void read_hydraulics(TableReader r, CycleProblem& p) {
   LoopDynamics& l = p.spec.loop;
-  l.line_volume = r.positive("line_volume_L") * 1e-3;
-  if (auto pc = r.optional_positive("relief_bar")) {
+  l.line_volume = r.positive("line_volume_L", 1e4) * 1e-3;
+  if (auto pc = r.optional_positive("relief_bar", 1e4)) {
     l.relief_pressure = *pc * units::bar;
-    l.relief_slope = r.optional_positive("relief_slope_Lmin_per_bar").value_or(10.0) * units::lpm / units::bar;
+    l.relief_slope = r.optional_positive("relief_slope_Lmin_per_bar", 1e6).value_or(10.0) * units::lpm / units::bar;
   } else if (r.has("relief_slope_Lmin_per_bar")) {
     r.fail("relief_slope_Lmin_per_bar", "needs relief_bar (the cracking pressure)");
   }
   const auto actuator = [&](const char* tau_key, const char* rate_key, Actuator& a) {
     a.time_constant = nonnegative(r, tau_key, nonnegative(r, "actuator_time_s", 0.1));
-    a.rate_limit = r.optional_positive(rate_key).value_or(r.optional_positive("actuator_rate_per_s").value_or(kInf));
+    a.rate_limit = r.optional_positive(rate_key, 1e6).value_or(r.optional_positive("actuator_rate_per_s", 1e6).value_or(kInf));
   };
   actuator("pump_actuator_time_s", "pump_actuator_rate_per_s", p.spec.actuator_1);
   actuator("motor_actuator_time_s", "motor_actuator_rate_per_s", p.spec.actuator_2);
-  p.spec.smoothing.omega = r.optional_positive("sign_width_rpm").value_or(1.0) * units::rpm;
+  p.spec.smoothing.omega = r.optional_positive("sign_width_rpm", 1e3).value_or(1.0) * units::rpm;
   p.spec.smoothing.mesh = p.spec.smoothing.omega;
-  p.spec.smoothing.dp = r.optional_positive("sign_width_bar").value_or(0.01) * units::bar;
+  p.spec.smoothing.dp = r.optional_positive("sign_width_bar", 100.0).value_or(0.01) * units::bar;
   r.done();
 }
 
 void read_simulation(TableReader r, CycleProblem& p, bool has_trace) {
-  const auto t_end = r.optional_positive("t_end_s");
+  const auto t_end = r.optional_positive("t_end_s", 1e10);
   if (t_end) p.cycle.t_end = *t_end;
   else if (!has_trace) r.fail("t_end_s", "missing (the run's length; a trace gives its own)");
   IntegratorOptions& i = p.options.integrator;

@@ -20,8 +20,10 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
+// An efficiency: (0, 1], and at least 0.01 (below it a machine is no machine; 1e-308 had run
+// the power-range study into NaN).
 void require_efficiency(TableReader& r, const std::string& key, double v) {
-  if (v <= 0.0 || v > 1.0) r.fail(key, "must be an efficiency in (0, 1]");
+  if (!(v >= 0.01 && v <= 1.0)) r.fail(key, "must be an efficiency in (0, 1], at least 0.01");
 }
 
 double optional_efficiency(TableReader& r, const std::string& key) {
@@ -34,6 +36,7 @@ double optional_efficiency(TableReader& r, const std::string& key) {
 double nonnegative(TableReader& r, const std::string& key) {
   const double v = r.number(key);
   if (v < 0.0) r.fail(key, "a loss coefficient must not be negative");
+  if (v > 1e12) r.fail(key, "must be at most 1e12 (its physical range)");
   return v;
 }
 
@@ -92,8 +95,8 @@ LossModel<double> read_loss(TableReader r, double D) {
 
 HydrostaticUnit<double> read_unit(TableReader r) {
   HydrostaticUnit<double> u;
-  u.displacement = r.positive("displacement_cm3") * units::cm3_per_rev;
-  u.max_speed = r.optional_positive("max_speed_rpm").value_or(kInf / units::rpm) * units::rpm;
+  u.displacement = r.positive("displacement_cm3", 1e5) * units::cm3_per_rev;
+  u.max_speed = r.optional_positive("max_speed_rpm", 1e6).value_or(kInf / units::rpm) * units::rpm;
   TableReader loss = r.table("loss");
   if (loss.has("file")) {
     // A loss block in a file of its own, as `hmt fit --out` writes it (path relative to this file).
@@ -132,6 +135,7 @@ Circuit<double> read_circuit(const std::string& circuit, TableReader& g) {
   }
   const auto check_ratio = [&](const char* key, double v, const char* why) {
     if (v == 0.0) g.fail(key, fmt::format("makes the circuit singular ({})", why));
+    if (!(std::abs(v) >= 1e-3 && std::abs(v) <= 1e3)) g.fail(key, "its magnitude must be in [0.001, 1000] (its physical range)");
   };
   check_ratio("k_p", k_p, circuit == "output_coupled" ? "the engine would not drive the planetary" : "unit 1 would not be driven");
   check_ratio("k_hm", k_hm, "unit 2 would not reach the output");
@@ -235,29 +239,29 @@ void read_machine(TableReader& top, SteadyProblem& p, bool dynamic_engine) {
     const std::string circuit = layout ? "" : top.choice("circuit", {"input_coupled", "output_coupled"});
     TableReader g = top.table("gears");
     if (!layout) p.transmission.circuit = read_circuit(circuit, g);
-    p.vehicle.final_drive = g.positive("final_drive");
-    p.vehicle.wheel_radius = g.positive("wheel_radius_m");
+    p.vehicle.final_drive = g.positive("final_drive", 1e3);
+    p.vehicle.wheel_radius = g.positive("wheel_radius_m", 10.0);
     g.done();
   }
   p.transmission.unit_1 = read_unit(top.table("pump"));
   p.transmission.unit_2 = read_unit(top.table("motor"));
   {
     TableReader f = top.table("fluid");
-    p.transmission.fluid = {f.positive("viscosity_Pas"), f.positive("density_kgm3"), f.positive("bulk_modulus_Pa")};
+    p.transmission.fluid = {f.positive("viscosity_Pas", 10.0), f.positive("density_kgm3", 1e5), f.positive("bulk_modulus_Pa", 1e12)};
     f.done();
   }
   if (!dynamic_engine) {
     TableReader e = top.table("engine");
-    p.engine.speed = e.positive("speed_rpm") * units::rpm;
+    p.engine.speed = e.positive("speed_rpm", 1e5) * units::rpm;
     if (e.has("power_kW") == e.has("torque_Nm"))
       e.fail(e.has("power_kW") ? "torque_Nm" : "power_kW", "give exactly one of power_kW and torque_Nm");
-    if (e.has("power_kW")) p.engine.power = e.positive("power_kW") * units::kW;
-    else p.engine.torque = e.positive("torque_Nm");
+    if (e.has("power_kW")) p.engine.power = e.positive("power_kW", 1e5) * units::kW;
+    else p.engine.torque = e.positive("torque_Nm", 1e7);
     e.done();
   }
   if (top.has("limits")) {
     TableReader l = top.table("limits");
-    if (auto dp = l.optional_positive("dp_max_bar")) p.transmission.limits.dp_max = *dp * units::bar;
+    if (auto dp = l.optional_positive("dp_max_bar", 1e4)) p.transmission.limits.dp_max = *dp * units::bar;
     l.done();
   }
   if (layout) {

@@ -81,6 +81,18 @@ double TableReader::positive(const std::string& key) {
   return *v;
 }
 
+std::optional<double> TableReader::optional_positive(const std::string& key, double max) {
+  auto v = optional_positive(key);
+  if (v && *v > max) fail(key, fmt::format("must be at most {:g} (its physical range)", max));
+  return v;
+}
+
+double TableReader::positive(const std::string& key, double max) {
+  auto v = optional_positive(key, max);
+  if (!v) fail(key, "missing (a positive number is required)");
+  return *v;
+}
+
 bool TableReader::is_array(const std::string& key) const {
   const toml::node* n = table_.get(key);
   return n && n->is_array();

@@ -20,6 +20,9 @@ class TableReader {
   std::optional<double> optional_number(const std::string& key);
   double positive(const std::string& key);                     // required, finite, > 0
   std::optional<double> optional_positive(const std::string& key);
+  // The same within a physical range (0, max]: "must be at most MAX (its physical range)".
+  double positive(const std::string& key, double max);
+  std::optional<double> optional_positive(const std::string& key, double max);
   long long integer(const std::string& key, long long fallback);
   // An array of finite numbers; an array of [a, b] pairs of finite numbers.
   std::optional<std::vector<double>> optional_numbers(const std::string& key);
