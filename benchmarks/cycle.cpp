@@ -118,6 +118,55 @@ int main(int argc, char** argv) {
     loaded.push_back(std::move(cp));
   }
 
+  {
+    // The quasi-static mode (quasi_static.hpp): one design on one core on each problem with a
+    // trace, at the trace's own grid, and batches of designs around the first.
+    std::printf("\n1q. quasi-static mode, one design, one core (the trace's grid; no time series)\n");
+    std::printf("%-34s %9s %10s %12s %14s %12s\n", "problem", "cycle s", "intervals", "wall s", "real time ×", "ΔE_e vs dyn");
+    for (const io::CycleProblem& cp0 : loaded) {
+      if (!cp0.cycle.trace) continue;
+      io::CycleProblem cp = cp0;
+      cp.options.method = SimulationOptions::Method::quasi_static;
+      cp.options.quasi_static_step = 0.0;
+      const int reps = check ? 1 : 200;
+      double best = 1e300;
+      SimulationResult<double> r;
+      for (int k = 0; k < reps; ++k) {
+        const auto t0 = Clock::now();
+        r = simulate(cp.spec, cp.cycle, cp.options);
+        best = std::min(best, seconds_since(t0));
+      }
+      const SimulationResult<double> d = simulate(cp0.spec, cp0.cycle, cp0.options);
+      std::printf("%-34s %9.1f %10lld %12.6f %14.3g %+11.2f%%\n", cp.name.substr(0, 34).c_str(), r.totals.t_end,
+                  (long long)r.stats.steps, best, r.totals.t_end / best,
+                  100.0 * (r.totals.E[energy::engine] / d.totals.E[energy::engine] - 1.0));
+      if (!r.ok()) ok = false;
+    }
+    const io::CycleProblem& b = loaded.front();
+    if (b.cycle.trace) {
+      std::printf("\n2q. quasi-static batches of designs around '%s'\n", b.name.c_str());
+      std::printf("%8s %8s %10s %18s\n", "designs", "threads", "wall s", "design-s per s");
+      SimulationOptions o = b.options;
+      o.method = SimulationOptions::Method::quasi_static;
+      o.quasi_static_step = 0.0;
+      o.output_interval = 0.0;
+      for (std::size_t n : {std::size_t(64), std::size_t(1024)}) {
+        if (n > max_batch) continue;
+        const std::vector<PowertrainSpec<double>> ds = designs_around(b.spec, n, 11);
+        for (int threads : {1, 2}) {
+          CycleBatchOptions bo;
+          bo.threads = threads;
+          const auto t0 = Clock::now();
+          const auto rs = simulate_batch(ds, b.cycle, o, bo);
+          const double wall = seconds_since(t0);
+          std::printf("%8zu %8d %10.4f %18.3g\n", n, threads, wall, double(n) * b.cycle.t_end / wall);
+          for (const auto& r : rs)
+            if (!r.ok()) ok = false;
+        }
+      }
+    }
+  }
+
   const io::CycleProblem& base = loaded.front();
   std::printf("\n2. batches of designs around '%s' (%.0f s cycle)\n", base.name.c_str(), base.cycle.t_end);
   std::printf("%8s %8s %10s %18s %10s\n", "designs", "threads", "wall s", "design-s per s", "failed");

@@ -20,6 +20,7 @@ struct SimulateArgs {
   std::string format = "csv";
   std::string out_dir = "out";
   std::string strategy;  // empty: the file's
+  std::string method;    // empty: the file's
   int threads = 1;
   bool plot = true;
   bool quiet = false;
@@ -51,6 +52,8 @@ int run_simulate_command(const SimulateArgs& a) {
   io::CycleProblem p;
   try {
     p = io::load_cycle_problem(a.problem, io::kDesignTables);  // a cycle design file: its base design
+    if (!a.method.empty())
+      io::set_method(p, a.method == "quasi_static" ? SimulationOptions::Method::quasi_static : SimulationOptions::Method::dynamic);
     if (!a.strategy.empty())
       io::set_strategy(p, a.strategy == "operating_line" ? EngineControl::Strategy::operating_line : EngineControl::Strategy::set_speed);
   } catch (const io::ProblemError& e) {
@@ -124,6 +127,10 @@ std::function<int()> add_simulate(CLI::App& app) {
   s->add_option("--out-dir", args->out_dir, "Folder for the outputs (created if missing)");
   s->add_option("--threads", args->threads, "Threads (one run is sequential in time; batches of designs use them)")
       ->check(CLI::Range(0, 1024));
+  s->add_option("--method", args->method,
+                "Over [simulation] method: dynamic (forward-facing, integrated in time) or quasi_static (the trace worked "
+                "back to the engine on its own grid)")
+      ->check(CLI::IsMember({"dynamic", "quasi_static"}));
   s->add_option("--strategy", args->strategy,
                 "Engine control, over [control] strategy: set_speed (the governor at its set speed) or operating_line "
                 "(the speed of least fuel for the power asked, from the fuel map)")

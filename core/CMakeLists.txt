@@ -9,6 +9,7 @@ add_library(hmt_core
   src/input_file.cpp
   src/piecewise_linear.cpp
   src/operating_line.cpp
+  src/quasi_static.cpp
   src/dynamics.cpp
   src/simulation.cpp
   src/cycle_batch.cpp

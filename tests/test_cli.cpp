@@ -1386,3 +1386,64 @@ TEST_CASE("Keys beyond their physical range are refused in one line naming the k
     CHECK(std::count(r.out.begin(), r.out.end(), '\n') <= 1);
   }
 }
+
+TEST_CASE("hmt simulate --method quasi_static: the dynamic run's schema, the audit closed, the dynamic totals matched", "[cli][simulate][quasi_static]") {
+  std::vector<std::string> names;
+  for (const auto& e : fs::directory_iterator(fs::path(HMT_SOURCE_DIR) / "problems"))
+    if (e.path().extension() == ".toml" && read(e.path()).find("\ntrace = ") != std::string::npos)
+      names.push_back(e.path().stem().string());
+  std::sort(names.begin(), names.end());
+  REQUIRE(names.size() >= 8);
+  // Where the quasi-static totals agree with the dynamic run within the issue's bounds (E_engine
+  // and fuel 3 %, the transmission's losses 5 %); the others differ where the dynamic machine
+  // lags its trace on the relief valve for long (docs/simulate.md lists them).
+  const std::vector<std::string> agree = {"sort1_bus", "sort2_bus", "sort3_bus", "tractor_field_pass"};
+  for (const std::string& name : names) {
+    if (kSanitized && name != "sort1_bus" && name != "wheel_loader_short_loading") continue;
+    INFO(name);
+    std::map<std::string, nlohmann::json> j;
+    for (const char* m : {"dynamic", "quasi_static"}) {
+      const fs::path out = temp_dir() / ("method_" + std::string(m));
+      const Run r = hmt("simulate " + std::string(HMT_SOURCE_DIR) + "/problems/" + name + ".toml --method " + m +
+                        " --format json --no-plot --quiet --out-dir " + out.string());
+      INFO(r.out);
+      REQUIRE(r.code == 0);
+      j[m] = nlohmann::json::parse(read(out / (name + ".json")));
+    }
+    const auto& d = j["dynamic"]["totals"];
+    const auto& q = j["quasi_static"]["totals"];
+    CHECK(q["method"] == "quasi_static");
+    // The same schema: every key of the dynamic totals (the estimate of the step error is null).
+    for (const auto& [k, v] : d.items()) {
+      INFO(k);
+      CHECK(q.contains(k));
+    }
+    CHECK(q["step_error_estimate"].is_null());
+    // The midpoint scheme closes the audit to the steady solves' tolerance; with a slipping
+    // tyre to 1e-5 (the slip's rate of change is left out of the output's inertia power).
+    const bool slip = read(fs::path(HMT_SOURCE_DIR) / "problems" / (name + ".toml")).find("tyre = \"slip\"") != std::string::npos;
+    CHECK(std::abs(q["energy_balance_error"].get<double>()) < (slip ? 1e-5 : 1e-9));
+    CHECK(q["E_engine_J"].get<double>() > 0);
+    // No brakes against the drive, the path the trace's where the machine follows it.
+    CHECK(q["E_brake_driving_J"].get<double>() <= 1e-6 * q["E_engine_J"].get<double>());
+    CHECK(q["distance_m"].get<double>() <= q["trace_distance_m"].get<double>() * (1 + 1e-9));
+    CHECK(q["distance_m"].get<double>() >= 0.95 * q["trace_distance_m"].get<double>());
+    // The series has the dynamic run's columns.
+    CHECK(j["quasi_static"]["series"]["columns"] == j["dynamic"]["series"]["columns"]);
+    if (std::find(agree.begin(), agree.end(), name) != agree.end()) {
+      const auto rel = [&](const char* k) { return std::abs(q[k].get<double>() / d[k].get<double>() - 1); };
+      CHECK(rel("E_engine_J") <= 0.03);
+      CHECK(rel("E_loss_transmission_J") <= 0.05);
+      if (d["fuel_g"].is_number()) CHECK(rel("fuel_g") <= 0.03);
+    }
+  }
+  {
+    // A cycle of schedules has no trace to work back: one line naming the reason.
+    const Run r = hmt("simulate " + std::string(HMT_SOURCE_DIR) + "/problems/thesis_scenario_1.toml --method quasi_static --no-plot "
+                      "--quiet --out-dir " + (temp_dir() / "method_schedule").string());
+    INFO(r.out);
+    CHECK(r.code == 2);
+    CHECK(r.out.find("trace") != std::string::npos);
+    CHECK(std::count(r.out.begin(), r.out.end(), '\n') <= 1);
+  }
+}

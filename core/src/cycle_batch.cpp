@@ -1,5 +1,6 @@
 #include "hmt/cycle_batch.hpp"
 #include "hmt/engine_speed_plan.hpp"
+#include "hmt/quasi_static.hpp"
 
 #include <stdexcept>
 #include <string>
@@ -77,6 +78,7 @@ std::optional<Transmission<Lanes>> pack_transmissions(const Transmission<double>
 
 SimulationResult<double> run_one(const PowertrainSpec<double>& m, const WorkCycle& cycle, const SimulationOptions& o) {
   try {
+    if (o.method == SimulationOptions::Method::quasi_static) return simulate_quasi_static(m, cycle, o);
     const WorkCycle c = with_engine_plan(m, cycle);
     return with_powertrain(m, [&](const auto& pt) { return simulate<std::decay_t<decltype(pt)>, double>(pt, c, o); });
   } catch (const std::invalid_argument& e) {
@@ -133,7 +135,9 @@ std::vector<SimulationResult<double>> simulate_batch(const std::vector<Powertrai
         const std::size_t m = end - begin;
         bool lanes_done = false;
         // Under the operating line each machine has its own engine speed plan: one by one.
-        if (m > 1 && cycle.control.strategy == EngineControl::Strategy::set_speed) {
+        // Quasi-static runs have their intervals in the lanes: one machine at a time too.
+        if (m > 1 && cycle.control.strategy == EngineControl::Strategy::set_speed &&
+            options.method == SimulationOptions::Method::dynamic) {
           // A short tail repeats its last machine so that every lane runs a valid one.
           std::array<const PowertrainSpec<double>*, kLanes> group;
           for (std::size_t k = 0; k < std::size_t(kLanes); ++k) group[k] = &machines[begin + std::min(k, m - 1)];

@@ -1,4 +1,5 @@
 #include "hmt/engine_speed_plan.hpp"
+#include "hmt/quasi_static.hpp"
 #include "hmt/simulation.hpp"
 
 namespace hmt {
@@ -26,6 +27,7 @@ double series_bytes(const WorkCycle& cycle, const SimulationOptions& o) {
 }
 
 SimulationResult<double> simulate(const PowertrainSpec<double>& spec, const WorkCycle& cycle, const SimulationOptions& o) {
+  if (o.method == SimulationOptions::Method::quasi_static) return simulate_quasi_static(spec, cycle, o);
   spec.validate();
   const WorkCycle c = with_engine_plan(spec, cycle);
   return with_powertrain(spec, [&](const auto& pt) { return simulate<std::decay_t<decltype(pt)>, double>(pt, c, o); });

@@ -265,7 +265,13 @@ void read_simulation(TableReader r, CycleProblem& p, bool has_trace) {
   const auto t_end = r.optional_positive("t_end_s", 1e10);
   if (t_end) p.cycle.t_end = *t_end;
   else if (!has_trace) r.fail("t_end_s", "missing (the run's length; a trace gives its own)");
+  const std::string method = r.choice("method", {"dynamic", "quasi_static"}, "dynamic");
+  if (method == "quasi_static" && !has_trace)
+    r.fail("method", "the quasi-static mode works a trace back to the engine: give [cycle] trace");
+  p.options.method = method == "dynamic" ? SimulationOptions::Method::dynamic : SimulationOptions::Method::quasi_static;
   IntegratorOptions& i = p.options.integrator;
+  // The quasi-static grid: step_s where given, else the trace's own.
+  if (method == "quasi_static" && r.has("step_s")) p.options.quasi_static_step = r.positive("step_s", 1.0);
   i.step = r.optional_positive("step_s").value_or(0.02);
   if (i.step > 1.0) r.fail("step_s", "must be at most 1 s (the loop pressure moves in milliseconds)");
   p.options.output_interval = nonnegative(r, "output_interval_s", std::max(0.1, i.step));
@@ -366,6 +372,12 @@ void read_cycle(TableReader r, CycleProblem& p) {
 }
 
 }  // namespace
+
+void set_method(CycleProblem& p, SimulationOptions::Method m) {
+  if (m == SimulationOptions::Method::quasi_static && !p.cycle.trace)
+    throw std::invalid_argument("the quasi-static mode works a trace back to the engine: the problem has no [cycle] trace");
+  p.options.method = m;
+}
 
 void set_strategy(CycleProblem& p, EngineControl::Strategy s) {
   EngineControl& c = p.cycle.control;

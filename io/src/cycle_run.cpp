@@ -17,11 +17,12 @@ CycleRun run_cycle(const CycleProblem& p, std::function<void(double)> progress, 
   SimulationOptions o = p.options;
   o.cancel = cancel;
   const auto t0 = std::chrono::steady_clock::now();
-  const double share = p.error_estimate ? 2.0 / 3.0 : 1.0;  // the second run takes half the steps
+  const double share = p.error_estimate && p.options.method == SimulationOptions::Method::dynamic ? 2.0 / 3.0 : 1.0;  // the second run takes half the steps
   if (progress) o.progress = [&](double f) { progress(f * share); };
   CycleRun run{simulate(p.spec, p.cycle, o), 0.0, std::nullopt};
   run.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  if (p.error_estimate && run.result.ok()) {
+  // The step error estimate is the dynamic run's (the quasi-static mode has no time step to halve).
+  if (p.error_estimate && run.result.ok() && p.options.method == SimulationOptions::Method::dynamic) {
     SimulationOptions o2 = o;
     o2.integrator.step *= 2.0;
     o2.output_interval = 0.0;
@@ -94,6 +95,7 @@ nlohmann::json totals_json(const CycleProblem& p, const CycleRun& run) {
   nlohmann::json losses = nlohmann::json::object();
   for (int k = kFirstLoss; k <= kLastLoss; ++k) losses[energy_name(k)] = T.E[k];
   nlohmann::json j;
+  j["method"] = p.options.method == SimulationOptions::Method::dynamic ? "dynamic" : "quasi_static";
   j["t_end_s"] = T.t_end;
   j["E_engine_J"] = T.E[energy::engine];
   j["E_out_J"] = T.E[energy::trans_out];
@@ -170,9 +172,14 @@ std::string cycle_summary(const CycleProblem& p, const CycleRun& run) {
   const double E = T.E[energy::engine];
   o << fmt::format("{}\n", p.name.empty() ? p.path : p.name);
   if (!p.source.empty()) o << fmt::format("  source   {}\n", p.source);
-  o << fmt::format("  run      {:.1f} s in {} steps ({} halved), {:.3f} s wall, {:.0f}× real time, status {}\n", T.t_end,
-                   run.result.stats.steps, run.result.stats.halvings, run.wall_s, run.wall_s > 0 ? T.t_end / run.wall_s : 0.0,
-                   to_string(run.result.status));
+  if (p.options.method == SimulationOptions::Method::quasi_static)
+    o << fmt::format("  run      quasi-static: {:.1f} s in {} intervals ({} steady solves), {:.4f} s wall, {:.0f}× real time, status {}\n",
+                     T.t_end, run.result.stats.steps, run.result.stats.rhs, run.wall_s,
+                     run.wall_s > 0 ? T.t_end / run.wall_s : 0.0, to_string(run.result.status));
+  else
+    o << fmt::format("  run      {:.1f} s in {} steps ({} halved), {:.3f} s wall, {:.0f}× real time, status {}\n", T.t_end,
+                     run.result.stats.steps, run.result.stats.halvings, run.wall_s, run.wall_s > 0 ? T.t_end / run.wall_s : 0.0,
+                     to_string(run.result.status));
   const EngineControl& ctl = p.cycle.control;
   if (ctl.strategy == EngineControl::Strategy::operating_line)
     o << fmt::format("  engine   {:.1f} kJ delivered; speed on the fuel map's minimum-fuel line ({:.0f}–{:.0f} rpm, "

@@ -25,6 +25,7 @@
 // simulator counts the fuelled time spent there (fuel_status).
 #include <optional>
 #include <string>
+#include <type_traits>
 
 #include "hmt/fuel_map.hpp"
 #include "hmt/piecewise_linear.hpp"
@@ -70,6 +71,8 @@ struct EngineDynamics {
     if (model_two) {
       const V d = V(w - model_two->w_pt);
       T = num::constant<V>(model_two->C3()) + model_two->C2() * V(d * d);
+    } else if constexpr (std::is_same_v<V, double>) {
+      T = full_load(w);  // bisection: a measured curve has a hundred points
     } else {
       T = full_load.at(w);
     }

@@ -22,6 +22,11 @@ namespace hmt {
 inline constexpr double kInfinity = std::numeric_limits<double>::infinity();
 
 struct SimulationOptions {
+  // dynamic: the forward-facing model integrated in time (below); quasi_static: the trace
+  // worked back to the engine on its own grid (quasi_static.hpp). The data runs (simulate of
+  // a PowertrainSpec, simulate_batch) dispatch on it.
+  enum class Method { dynamic, quasi_static } method = Method::dynamic;
+  double quasi_static_step = 0.0;  // [s] the quasi-static grid; 0: the trace's own
   IntegratorOptions integrator{};
   double output_interval = 0.1;   // [s], a whole number of steps; 0: no time series
   std::function<void(double)> progress;  // called with the fraction done (about 100 times a run)

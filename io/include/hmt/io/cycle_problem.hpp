@@ -39,6 +39,10 @@ CycleProblem parse_cycle_problem(const std::string& text, const std::string& pat
 // map or a trace for the operating line.
 void set_strategy(CycleProblem& p, EngineControl::Strategy s);
 
+// The cycle's method (the command line's --method): dynamic or quasi-static (needs a trace;
+// std::invalid_argument otherwise).
+void set_method(CycleProblem& p, SimulationOptions::Method m);
+
 // The trace CSV (`t_s, v_kmh`, optional `grade_pct`, `F_kN`; '#' lines are comments) into
 // the cycle's trace and its grade and load schedules. ProblemError names file, line, column.
 void parse_trace_csv(const std::string& text, const std::string& path, WorkCycle& cycle);
