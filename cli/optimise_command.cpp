@@ -28,6 +28,7 @@ namespace {
 struct OptimiseArgs {
   std::string problem;
   std::string solver;  // empty: the problem's [solver] name
+  std::string method;  // cycle designs: empty, the problem's [simulation] method
   int starts = 0;      // 0: the problem's
   long long seed = -1;
   int max_evaluations = -1;
@@ -237,10 +238,24 @@ std::optional<int> report_head(const OptimiseArgs& a, const design::DesignProble
 // A design judged on a work cycle: the cycle evaluator, the same solvers, a report of the
 // cycle figures of the base design and the optimum.
 int run_cycle_design(const OptimiseArgs& a, const io::DesignFile& file, const design::SolverSpec& spec) {
-  const design::DesignProblem& p = file.problem;
+  design::DesignProblem p = file.problem;
+  if (!a.method.empty()) {
+    if (a.method == "quasi_static" && !p.cycle->cycle.trace) {
+      std::cerr << "hmt optimise: " << a.problem << ": --method quasi_static: the quasi-static mode works a trace back to the "
+                   "engine; this cycle has none\n";
+      return kExitBadInput;
+    }
+    p.cycle->options.method = a.method == "quasi_static" ? SimulationOptions::Method::quasi_static : SimulationOptions::Method::dynamic;
+  }
+  const bool quasi_static = p.cycle->options.method == SimulationOptions::Method::quasi_static;
   std::optional<design::CycleEvaluator> ev;
+  // A quasi-static search is verified on the dynamic model: the base and the optimum run again.
+  design::DesignProblem p_dyn = p;
+  p_dyn.cycle->options.method = SimulationOptions::Method::dynamic;
+  std::optional<design::CycleEvaluator> ev_dyn;
   try {
     ev.emplace(p, p.objective);
+    if (quasi_static) ev_dyn.emplace(p_dyn, p.objective);
   } catch (const std::invalid_argument& e) {
     std::cerr << "hmt optimise: " << a.problem << ": " << e.what() << "\n";
     return kExitBadInput;
@@ -271,8 +286,17 @@ int run_cycle_design(const OptimiseArgs& a, const io::DesignFile& file, const de
   j["baseline_feasible"] = base_ok;
   j["baseline_design"] = design_json(p, x_base);
   j["cycle"] = {{"t_end_s", p.cycle->cycle.t_end}, {"step_s", p.cycle->options.integrator.step},
+                {"method", quasi_static ? "quasi_static" : "dynamic"},
                 {"optimum", r.eval.solved ? figures(r.eval) : nlohmann::json(nullptr)},
                 {"baseline", base.solved ? figures(base) : nlohmann::json(nullptr)}};
+  design::Evaluation base_dyn, opt_dyn;
+  if (quasi_static) {
+    base_dyn = ev_dyn->evaluate(x_base.data(), false);
+    opt_dyn = ev_dyn->evaluate(r.x.data(), false);
+    j["cycle"]["dynamic_check"] = {{"optimum", opt_dyn.solved ? figures(opt_dyn) : nlohmann::json(nullptr)},
+                                   {"baseline", base_dyn.solved ? figures(base_dyn) : nlohmann::json(nullptr)},
+                                   {"optimum_feasible", opt_dyn.feasible()}};
+  }
   j["inputs"] = file.echo;
   const std::optional<std::string> json_path = write_optimum(a, j);
   if (!json_path) return kExitFailure;
@@ -282,14 +306,30 @@ int run_cycle_design(const OptimiseArgs& a, const io::DesignFile& file, const de
                            "{:.3f} s ({:.3f} s in the model)\n",
                            spec.starts, spec.starts > 1 ? "s" : "", r.best_start, r.evaluations, r.gradient_evaluations, r.wall_s,
                            r.evaluator_s);
-  std::cout << fmt::format("  cycle      {:.1f} s at a {:.3g} s step\n\n", p.cycle->cycle.t_end, p.cycle->options.integrator.step);
-  std::cout << fmt::format("  {:<40} {:>12} {:>12}\n", "", "base", "optimum");
+  if (quasi_static)
+    std::cout << fmt::format("  cycle      {:.1f} s, searched quasi-static on the trace's grid, verified dynamic at a {:.3g} s step\n\n",
+                             p.cycle->cycle.t_end, p.cycle->options.integrator.step);
+  else
+    std::cout << fmt::format("  cycle      {:.1f} s at a {:.3g} s step\n\n", p.cycle->cycle.t_end, p.cycle->options.integrator.step);
+  if (quasi_static)
+    std::cout << fmt::format("  {:<40} {:>12} {:>12} {:>12} {:>12}\n", "", "base", "optimum", "base (dyn.)", "opt. (dyn.)");
+  else
+    std::cout << fmt::format("  {:<40} {:>12} {:>12}\n", "", "base", "optimum");
   for (std::size_t k = 0; k < names.size(); ++k) {
     const auto cell = [&](const design::Evaluation& e) {
-      return e.solved && k < e.figures.size() ? fmt::format("{:.5g}", e.figures[k]) : std::string("—");
+      return e.solved && k < e.figures.size() ? fmt::format("{:.5g}", e.figures[k]) : std::string("-");
     };
-    std::cout << fmt::format("  {:<40} {:>12} {:>12}\n", names[k], cell(base), cell(r.eval));
+    if (quasi_static)
+      std::cout << fmt::format("  {:<40} {:>12} {:>12} {:>12} {:>12}\n", names[k], cell(base), cell(r.eval), cell(base_dyn),
+                               cell(opt_dyn));
+    else
+      std::cout << fmt::format("  {:<40} {:>12} {:>12}\n", names[k], cell(base), cell(r.eval));
   }
+  if (quasi_static && opt_dyn.solved && base_dyn.solved)
+    std::cout << fmt::format("  on the dynamic model the optimum {} the base design by {:+.2f} %{}\n",
+                             opt_dyn.objective <= base_dyn.objective ? "improves on" : "does not improve on",
+                             100.0 * (opt_dyn.objective / base_dyn.objective - 1.0),
+                             opt_dyn.feasible() ? "" : " (and does not meet every constraint there)");
   if (base.solved && !base_ok) std::cout << "  (the base design does not meet every constraint)\n";
   std::cout << "\n  parameter                    base       optimum   bounds\n";
   const auto vb = p.space.values(x_base.data()), vo = p.space.values(r.x.data());
@@ -732,6 +772,10 @@ std::function<int()> add_optimise(CLI::App& app) {
   s->add_option("--seed", args->seed, "Seed of the extra starts and of stochastic algorithms")->check(CLI::Range(0LL, 4294967295LL));
   s->add_option("--max-evaluations", args->max_evaluations, "Evaluation budget (Ipopt: iterations); 0: the solver's default")
       ->check(CLI::Range(0, 100000000));
+  s->add_option("--method", args->method,
+                "Cycle designs, over [simulation] method: dynamic, or quasi_static (searched quasi-static, the base and the "
+                "optimum verified on the dynamic model)")
+      ->check(CLI::IsMember({"dynamic", "quasi_static"}));
   s->add_option("--format", args->format, "text or json")->check(CLI::IsMember({"text", "json"}));
   s->add_option("--out-dir", args->out_dir, "Folder for the JSON and plots (created if missing)");
   s->add_flag("--no-plot{false}", args->plot, "Do not draw the gnuplot diagrams");

@@ -1447,3 +1447,25 @@ TEST_CASE("hmt simulate --method quasi_static: the dynamic run's schema, the aud
     CHECK(std::count(r.out.begin(), r.out.end(), '\n') <= 1);
   }
 }
+
+TEST_CASE("The bus fuel design: searched quasi-static on the operating line, verified on the dynamic model", "[cli][design][fuel]") {
+  const Run r = hmt("optimise " + std::string(HMT_SOURCE_DIR) + "/problems/city_bus_fuel_design.toml --solver nlopt --format json "
+                    "--quiet --no-plot --out-dir " + (temp_dir() / "fuel_design").string());
+  INFO(r.out.substr(0, 600));
+  REQUIRE(r.code == 0);
+  const nlohmann::json j = nlohmann::json::parse(r.out);
+  CHECK(j["status"] == "success");
+  CHECK(j["objective_kind"] == "fuel_g");
+  const auto& c = j["cycle"];
+  CHECK(c["method"] == "quasi_static");
+  const double qs_opt = c["optimum"]["objective: fuel [g]"].get<double>(), qs_base = c["baseline"]["objective: fuel [g]"].get<double>();
+  const double dyn_opt = c["dynamic_check"]["optimum"]["objective: fuel [g]"].get<double>();
+  const double dyn_base = c["dynamic_check"]["baseline"]["objective: fuel [g]"].get<double>();
+  CHECK(qs_opt < qs_base);
+  // The dynamic model confirms the search: the optimum burns less there too, feasibly, and the
+  // two models' fuel agree within 3 % at both designs.
+  CHECK(dyn_opt < dyn_base);
+  CHECK(c["dynamic_check"]["optimum_feasible"] == true);
+  CHECK(std::abs(qs_opt / dyn_opt - 1) <= 0.03);
+  CHECK(std::abs(qs_base / dyn_base - 1) <= 0.03);
+}

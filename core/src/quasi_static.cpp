@@ -203,6 +203,8 @@ SimulationResult<double> simulate_quasi_static(const PowertrainSpec<double>& spe
     };
     std::vector<char> missed(n, 0);
     with_kernel(spec.transmission, so, [&](const auto& kern) {
+    // (A solve started from a neighbour's (s, Δp) can converge to another branch of the
+    // schedule: every solve here starts from the lossless point.)
     const auto solve_one = [&](Interval& x) {
       ++res.stats.rhs;
       return kern.inverse(x.w_e, x.w_o, Load::output_torque, x.M_o);
@@ -222,11 +224,11 @@ SimulationResult<double> simulate_quasi_static(const PowertrainSpec<double>& spe
         kinematics(y, k, v_end[k], lo);
         double g_lo = excess(y, solve_one(y));
         int side = 0;
-        for (int it = 0; it < 12 && g_lo < 0.0 && std::abs(hi - lo) > 1e-9 * std::max(1.0, std::abs(hi)); ++it) {
+        for (int it = 0; it < 10 && g_lo < 0.0 && std::abs(hi - lo) > 1e-9 * std::max(1.0, std::abs(hi)); ++it) {
           const double mid = g_hi >= 1.0 ? 0.5 * (lo + hi) : lo + (hi - lo) * g_lo / (g_lo - g_hi);
           kinematics(y, k, v_end[k], mid);
           const double g = excess(y, solve_one(y));
-          if (std::abs(g) < 1e-7) {
+          if (std::abs(g) < 1e-5) {  // at the limit to 0.001 % of its torque or pressure
             lo = mid;
             break;
           }

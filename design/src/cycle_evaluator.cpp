@@ -6,6 +6,7 @@
 #include <ceres/jet.h>
 
 #include "hmt/cycle_batch.hpp"
+#include "hmt/engine_speed_plan.hpp"
 
 namespace hmt::design {
 namespace {
@@ -104,21 +105,45 @@ Evaluation CycleEvaluator::evaluate(const double* x, bool derivatives) const {
   o.output_interval = 0.0;
   o.progress = nullptr;
   try {
-    if (!derivatives) {
-      const std::array<double, kParameters> v = p_.space.values(x);
-      const PowertrainSpec<double> m = spec_of(c_, make_transmission<double>(p_.space, p_.base, v));
-      return judge(v, simulate(m, c_.cycle, o));
-    }
+    const std::array<double, kParameters> vd = p_.space.values(x);
+    const PowertrainSpec<double> md = spec_of(c_, make_transmission<double>(p_.space, p_.base, vd));
+    if (!derivatives) return judge(vd, simulate(md, c_.cycle, o));
+    if (o.method == SimulationOptions::Method::quasi_static) return central_differences(x);
+    // The engine speed plan of this design (the operating line), held fixed for its Jets.
+    const WorkCycle cycle = with_engine_plan(md, c_.cycle);
     std::array<Jet, kMaxFree> xj;
     for (int i = 0; i < n(); ++i) xj[i] = Jet(x[i], i);
     const std::array<Jet, kParameters> v = p_.space.values(xj.data());
     const PowertrainSpec<Jet> m = spec_of(c_, make_transmission<Jet>(p_.space, p_.base, v));
     const SimulationResult<Jet> r =
-        with_powertrain(m, [&](const auto& pt) { return simulate<std::decay_t<decltype(pt)>, Jet>(pt, c_.cycle, o); });
+        with_powertrain(m, [&](const auto& pt) { return simulate<std::decay_t<decltype(pt)>, Jet>(pt, cycle, o); });
     return judge(v, r);
   } catch (const std::invalid_argument&) {
     return Evaluation{};  // no steady start for this design: no numbers
   }
+}
+
+// The quasi-static mode's derivatives: central differences of its values (a step of 1e-6 of
+// each variable's scale; the mode costs microseconds a run, so 2n runs are cheap).
+Evaluation CycleEvaluator::central_differences(const double* x) const {
+  Evaluation e = evaluate(x, false);
+  if (!e.solved) return e;
+  const int nf = n();
+  std::vector<double> y(x, x + nf);
+  e.d_objective.assign(std::size_t(nf), 0.0);
+  e.d_g.assign(e.g.size() * std::size_t(nf), 0.0);
+  for (int i = 0; i < nf; ++i) {
+    const double h = 1e-6 * std::max(1.0, std::abs(x[i]));
+    y[i] = x[i] + h;
+    const Evaluation up = evaluate(y.data(), false);
+    y[i] = x[i] - h;
+    const Evaluation down = evaluate(y.data(), false);
+    y[i] = x[i];
+    if (!up.solved || !down.solved || up.g.size() != e.g.size() || down.g.size() != e.g.size()) return Evaluation{};
+    e.d_objective[std::size_t(i)] = (up.objective - down.objective) / (2 * h);
+    for (std::size_t j = 0; j < e.g.size(); ++j) e.d_g[j * std::size_t(nf) + std::size_t(i)] = (up.g[j] - down.g[j]) / (2 * h);
+  }
+  return e;
 }
 
 std::vector<Evaluation> CycleEvaluator::evaluate_batch(const double* x, int count, int threads) const {

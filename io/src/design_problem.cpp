@@ -396,7 +396,7 @@ DesignFile parse_design_problem(const std::string& text, const std::string& path
   if (cycle) {
     if (top.has("base")) top.fail("base", "a cycle design gives its machine in the file (base = \"...\" is for duty designs)");
     f.cycle = parse_cycle_problem(text, path, {"design", "objective", "requirements", "solver"});
-    for (const char* k : {"engine", "inertia", "vehicle", "hydraulics", "simulation", "cycle", "source"}) top.skip(k);
+    for (const char* k : {"engine", "inertia", "vehicle", "hydraulics", "simulation", "cycle", "control", "source"}) top.skip(k);
   }
   if (base_machine) {
     f.machine = *base_machine;  // read and checked above

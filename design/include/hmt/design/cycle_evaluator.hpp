@@ -34,6 +34,7 @@ class CycleEvaluator final : public Evaluator {
 
  private:
   template <class T> Evaluation judge(const std::array<T, kParameters>& v, const SimulationResult<T>& r) const;
+  Evaluation central_differences(const double* x) const;  // the quasi-static mode's derivatives
   const DesignProblem& p_;
   const CycleDesign& c_;
   Objective objective_;
