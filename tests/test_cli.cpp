@@ -798,8 +798,12 @@ TEST_CASE("hmt simulate runs the shipped cycle problems: JSON totals with the co
     CHECK(t["E_brake_driving_J"].get<double>() >= 0);
     CHECK(t["E_brake_driving_J"].get<double>() <= t["losses"]["brakes"].get<double>() + 1e-6);
     CHECK(t["E_engine_back_J"].get<double>() >= 0);
-    REQUIRE(t["step_error_estimate"].is_number());
-    CHECK(t["step_error_estimate"].get<double>() < 1e-3);
+    if (t["method"] == "dynamic") {
+      REQUIRE(t["step_error_estimate"].is_number());
+      CHECK(t["step_error_estimate"].get<double>() < 1e-3);
+    } else {
+      CHECK(t["step_error_estimate"].is_null());  // quasi-static: no time step to halve
+    }
     if (trace) {
       for (const char* f : {"trace_distance_m", "speed_error_rms_kmh", "speed_error_max_kmh", "speed_error_rms_following_kmh",
                             "rollback_m", "limited"})
