@@ -137,7 +137,23 @@ void cycle_problem(const std::uint8_t* data, std::size_t size) {
   } catch (const std::invalid_argument&) {
     return;  // a steady start the commands cannot hold: the command line's exit 2
   }
-  if (r.ok() && !(std::isfinite(r.totals.residual) && std::isfinite(r.totals.E[energy::engine]))) __builtin_trap();
+  const auto finite = [](const CycleTotals<double>& t) {
+    for (double e : t.E)
+      if (!std::isfinite(e)) return false;
+    return std::isfinite(t.residual) && std::isfinite(t.eta_cycle) && std::isfinite(t.speed_error_sq);
+  };
+  if (r.ok() && !finite(r.totals)) __builtin_trap();
+  // The same cycle quasi-statically (a trace's; its own grid), into the evaluation too.
+  if (p.cycle.trace) {
+    o.method = SimulationOptions::Method::quasi_static;
+    SimulationResult<double> q;
+    try {
+      q = simulate(p.spec, p.cycle, o);
+    } catch (const std::invalid_argument&) {
+      return;
+    }
+    if (q.ok() && !finite(q.totals)) __builtin_trap();
+  }
 }
 
 void power_range(const std::uint8_t* data, std::size_t size) {
