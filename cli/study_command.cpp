@@ -21,7 +21,7 @@ struct StudyArgs {
   double thesis_min = 0.90;  // working cycle: the thesis's claim (§6.8)
 };
 
-std::string pct(double x) { return std::isfinite(x) ? fmt::format("{:.2f}", 100 * x) : std::string("—"); }
+std::string pct(double x) { return io::text_number(100 * x, "{:.2f}"); }
 
 // Writes DIR/STEM.json; false (with the message) when it cannot.
 bool write_json(const StudyArgs& a, const char* cmd, const nlohmann::json& j, std::string& path) {
@@ -52,11 +52,13 @@ int run_power_range(const StudyArgs& a) {
                              s.accessories ? "(eq 93) against the engine" : "none");
     std::cout << "  P_e kW   T_e N·m  thesis N·m   η % (P_out/P_e)  thesis %   η_trans %  thesis η_trans %   P_h share   Δp bar   v km/h\n";
     for (const auto& r : rows)
-      std::cout << fmt::format("  {:>6.1f} {:>9.1f} {:>11} {:>16} {:>10} {:>11} {:>17} {:>11.3f} {:>8.1f} {:>8.2f}{}\n", r.power_kW,
-                               r.torque_Nm, r.thesis ? fmt::format("{:.1f}", r.thesis->torque_Nm) : "—", pct(r.efficiency),
-                               r.thesis ? pct(r.thesis->efficiency) : "—", pct(r.transmission_efficiency),
-                               r.thesis ? pct(r.thesis->efficiency * r.power_kW / (r.power_kW - r.accessory_kW)) : "—",
-                               r.hydrostatic_share, r.dp_bar, r.v_kmh, r.status == "ok" ? "" : "  " + r.status);
+      std::cout << fmt::format("  {:>6} {:>9} {:>11} {:>16} {:>10} {:>11} {:>17} {:>11} {:>8} {:>8}{}\n",
+                               io::text_number(r.power_kW, "{:.1f}"), io::text_number(r.torque_Nm, "{:.1f}"),
+                               r.thesis ? io::text_number(r.thesis->torque_Nm, "{:.1f}") : "-", pct(r.efficiency),
+                               r.thesis ? pct(r.thesis->efficiency) : "-", pct(r.transmission_efficiency),
+                               r.thesis ? pct(r.thesis->efficiency * r.power_kW / (r.power_kW - r.accessory_kW)) : "-",
+                               io::text_number(r.hydrostatic_share, "{:.3f}"), io::text_number(r.dp_bar, "{:.1f}"),
+                               io::text_number(r.v_kmh, "{:.2f}"), r.status == "ok" ? "" : "  " + r.status);
     std::cout << "  (thesis η_trans: the transmission efficiency its figure implies with the accessories counted as here)\n";
     std::cout << "\n  wrote " << path << "\n";
   }
@@ -97,9 +99,10 @@ int run_working_cycle(const StudyArgs& a) {
     std::cout << fmt::format("hmt study working-cycle — {}\n\n", p.name);
     std::cout << "  phase         t s          ε_1            η % (energy)   η min %   thesis   P_h share   v_end km/h\n";
     for (const auto& ph : phases)
-      std::cout << fmt::format("  {:<11} {:>5.1f}–{:<5.1f} {:>5.2f} → {:<5.2f} {:>14} {:>9}   > {:.0f} % {:>9.3f} {:>11.2f}\n", ph.label,
+      std::cout << fmt::format("  {:<11} {:>5.1f}–{:<5.1f} {:>5.2f} → {:<5.2f} {:>14} {:>9}   > {:.0f} % {:>9} {:>11}\n", ph.label,
                                ph.t_start, ph.t_end, ph.eps_1_start, ph.eps_1_end, pct(ph.efficiency), pct(ph.efficiency_min),
-                               100 * a.thesis_min, ph.hydrostatic_share, ph.v_end_kmh);
+                               100 * a.thesis_min, io::text_number(ph.hydrostatic_share, "{:.3f}"),
+                               io::text_number(ph.v_end_kmh, "{:.2f}"));
     const CycleTotals<double>& T = run.result.totals;
     std::cout << fmt::format("\n  whole cycle: η_cycle {:.2f} % (transmission losses {:.1f} kJ of {:.1f} kJ through it); audit residual {:.1e} of E_engine\n",
                              100 * T.eta_cycle, T.loss_transmission / 1e3, (T.E[energy::trans_in] + T.E[energy::trans_back]) / 1e3,

@@ -968,6 +968,8 @@ TEST_CASE("hmt simulate: a malformed or unreachable trace names the trace file, 
       {"missing column", "t_s,speed\n0,0\n", {":1:", "speed"}},
       {"ragged row", "t_s,v_kmh\n0,0\n1\n", {":3:", "1 cells"}},
       {"unreachable", "t_s,v_kmh\n0,0\n10,90\n20,0\n", {"reaches 90.0 km/h", "top speed"}},
+      {"load beyond its range", "t_s,v_kmh,F_kN\n0,0,0\n1,1,1e300\n", {":3:", "F_kN = 1e+300", "physical range"}},
+      {"time beyond its range", "t_s,v_kmh\n0,0\n1e12,1\n", {":3:", "t_s = 1000000000000", "physical range"}},
   };
   for (std::size_t i = 0; i < cases.size(); ++i) {
     const TraceCase& c = cases[i];
@@ -1371,6 +1373,11 @@ TEST_CASE("Keys beyond their physical range are refused in one line naming the k
       {"ranges", "tractor_two_range_topology.toml", "displacement_cm3 = 150.0", "displacement_cm3 = 1.79e308",
        "pump.displacement_cm3 = 1.79e+308"},
       {"optimise", "wheel_loader_cycle_design.toml", "max_power_kW = ", "max_power_kW = 1.5e8 #", "engine.max_power_kW = 150000000"},
+      {"study power-range", "thesis_power_range.toml", "power_kW_from = 30.0", "power_kW_from = 1e9", "study.power_kW_from = 1000000000"},
+      {"ranges", "tractor_two_range_topology.toml", "to = \"y1\", ratio = 0.8", "to = \"y1\", ratio = 1e300",
+       "topology.gear[2].ratio = 1e+300"},
+      {"ranges", "tractor_two_range_topology.toml", "to = \"y1\", ratio = 0.8, eta = 0.98", "to = \"y1\", ratio = 0.8, eta = 1e-300",
+       "eta = 1e-300"},
   };
   for (const Case& c : cases) {
     INFO(c.command << " " << c.file << ": " << c.to);

@@ -406,6 +406,7 @@ void parse_trace_csv(const std::string& text, const std::string& path, WorkCycle
     while (rows.next()) {
       const double t = rows.number(c_t), v = rows.number(c_v);
       if (t < 0) rows.fail(fmt::format("t_s = {}: negative time", t));
+      if (t > 1e9) rows.fail(fmt::format("t_s = {}: beyond 1e9 s (its physical range)", t));
       if (!tr.speed.x.empty() && !(t > tr.speed.x.back()))
         rows.fail(fmt::format("t_s = {}: does not follow {} (times must increase strictly)", t, tr.speed.x.back()));
       if (!(std::abs(v) <= 400)) rows.fail(fmt::format("v_kmh = {}: must be in [-400, 400] (negative: reversing)", v));
@@ -418,8 +419,10 @@ void parse_trace_csv(const std::string& text, const std::string& path, WorkCycle
         grade.y.push_back(g * 0.01);
       }
       if (c_f >= 0) {
+        const double F = rows.number(c_f);
+        if (!(std::abs(F) <= 1e5)) rows.fail(fmt::format("F_kN = {}: must be in [-100000, 100000] (its physical range)", F));
         load.x.push_back(t);
-        load.y.push_back(rows.number(c_f) * units::kN);
+        load.y.push_back(F * units::kN);
       }
     }
   }

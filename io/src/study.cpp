@@ -24,7 +24,7 @@ PowerRangeStudy parse_power_range(const std::string& text, const std::string& pa
   read_machine(top, s.machine, true);
   {
     TableReader e = top.table("engine");
-    s.machine.engine.speed = e.positive("speed_rpm") * units::rpm;
+    s.machine.engine.speed = e.positive("speed_rpm", 1e5) * units::rpm;
     e.done();
   }
   TableReader st = top.table("study");
@@ -32,10 +32,11 @@ PowerRangeStudy parse_power_range(const std::string& text, const std::string& pa
     if (st.has("power_kW_from")) st.fail("power_kW_from", "give power_kW = [...] or power_kW_from/_to/_step, not both");
     for (std::size_t k = 0; k < list->size(); ++k) {
       if (!((*list)[k] > 0)) st.fail("power_kW", fmt::format("element {}: {} kW is not positive", k + 1, (*list)[k]));
+      if ((*list)[k] > 1e5) st.fail("power_kW", fmt::format("element {}: {} kW is above 100000 kW (its physical range)", k + 1, (*list)[k]));
       s.powers.push_back((*list)[k] * units::kW);
     }
   } else {
-    const double from = st.positive("power_kW_from"), to = st.positive("power_kW_to"), step = st.positive("power_kW_step");
+    const double from = st.positive("power_kW_from", 1e5), to = st.positive("power_kW_to", 1e5), step = st.positive("power_kW_step", 1e5);
     if (!(to >= from)) st.fail("power_kW_to", "must not be below power_kW_from");
     if ((to - from) / step > 10000) st.fail("power_kW_step", "gives more than 10000 rows");
     for (int k = 0; from + k * step <= to * (1 + 1e-12); ++k) s.powers.push_back((from + k * step) * units::kW);
@@ -50,7 +51,11 @@ PowerRangeStudy parse_power_range(const std::string& text, const std::string& pa
     const auto T = st.optional_numbers("thesis_torque_Nm"), e = st.optional_numbers("thesis_efficiency_pct");
     if (!T || !e || T->size() != rows->size() || e->size() != rows->size())
       st.fail("thesis_power_kW", "give thesis_power_kW, thesis_torque_Nm and thesis_efficiency_pct of one length");
-    for (std::size_t k = 0; k < rows->size(); ++k) s.thesis.push_back({(*rows)[k], (*T)[k], (*e)[k] / 100.0});
+    for (std::size_t k = 0; k < rows->size(); ++k) {
+      if (!(std::abs((*rows)[k]) <= 1e5 && std::abs((*T)[k]) <= 1e7 && std::abs((*e)[k]) <= 1e3))
+        st.fail("thesis_power_kW", fmt::format("row {}: beyond the physical range (|P| ≤ 1e5 kW, |T| ≤ 1e7 N·m, |η| ≤ 1000 %)", k + 1));
+      s.thesis.push_back({(*rows)[k], (*T)[k], (*e)[k] / 100.0});
+    }
   }
   st.done();
   top.done();

@@ -55,24 +55,24 @@ TopologyProblem parse_topology_problem(const std::string& text, const std::strin
   if (top.has("circuit")) top.fail("circuit", "a [topology] gives the layout: drop circuit");
   {
     TableReader g = top.table("gears");
-    p.final_drive = g.positive("final_drive");
-    p.wheel_radius = g.positive("wheel_radius_m");
+    p.final_drive = g.positive("final_drive", 1e3);
+    p.wheel_radius = g.positive("wheel_radius_m", 10.0);
     g.done();
   }
   p.pump = read_unit_table(top.table("pump"));
   p.motor = read_unit_table(top.table("motor"));
   if (top.has("fluid")) {
     TableReader f = top.table("fluid");
-    (void)f.positive("viscosity_Pas");
-    (void)f.positive("density_kgm3");
-    (void)f.positive("bulk_modulus_Pa");
+    (void)f.positive("viscosity_Pas", 10.0);
+    (void)f.positive("density_kgm3", 1e5);
+    (void)f.positive("bulk_modulus_Pa", 1e12);
     f.done();
   }
   {
     TableReader e = top.table("engine");
-    p.omega_e = e.positive("speed_rpm") * units::rpm;
-    (void)e.optional_positive("power_kW");
-    (void)e.optional_positive("torque_Nm");
+    p.omega_e = e.positive("speed_rpm", 1e5) * units::rpm;
+    (void)e.optional_positive("power_kW", 1e5);
+    (void)e.optional_positive("torque_Nm", 1e7);
     e.done();
   }
   // Steady and design tables are theirs to check (hmt steady, hmt optimise); hmt ranges
@@ -116,7 +116,7 @@ Topology read_topology(TableReader tt, double D_1, double D_2) {
       g.planets = int(n);
       g.double_planet = r.choice("planet", {"single", "double"}, "single") == "double";
       g.eta0 = r.optional_positive("eta0").value_or(1.0);
-      if (g.eta0 > 1.0) r.fail("eta0", "must be at most 1");
+      if (!(g.eta0 >= 0.01 && g.eta0 <= 1.0)) r.fail("eta0", "must be an efficiency in (0, 1], at least 0.01");
       r.done();
       t.planetaries.push_back(g);
     }
@@ -128,8 +128,9 @@ Topology read_topology(TableReader tt, double D_1, double D_2) {
       g.to = member_of(r, t, "to", false);
       g.ratio = ratio_of(r, "ratio");
       if (g.ratio == 0.0) r.fail("ratio", "must not be zero");
+      if (!(std::abs(g.ratio) >= 1e-3 && std::abs(g.ratio) <= 1e3)) r.fail("ratio", "its magnitude must be in [0.001, 1000] (its physical range)");
       g.eta = r.optional_positive("eta").value_or(1.0);
-      if (g.eta > 1.0) r.fail("eta", "must be at most 1");
+      if (!(g.eta >= 0.01 && g.eta <= 1.0)) r.fail("eta", "must be an efficiency in (0, 1], at least 0.01");
       r.done();
       t.gears.push_back(g);
     }
@@ -244,11 +245,13 @@ void write_control_csv(std::ostream& out, const TopologyProblem& p, int points_p
       const double a = s.eps_1 * t.D_1, b = s.eps_2 * t.D_2, R = k.ratio(t.output, a, b);
       if (!std::isfinite(R)) continue;
       // used: the schedule runs this range at this ratio (between its shift points).
-      out << fmt::format("{},{:.4f},{:.6g},{:.6g},{:.8g},{:.6g},{:.6g},{:.6g},{:d}", t.ranges[r].name, sigma, s.eps_1, s.eps_2, R,
-                         R * p.omega_e * p.wheel_radius / p.final_drive / units::kmh,
-                         k.ratio(t.pump.shaft, a, b) * p.omega_e / units::rpm, k.ratio(t.motor.shaft, a, b) * p.omega_e / units::rpm,
+      // A cell that is not a finite number stays empty (no output holds inf or nan).
+      const auto cell = [](double x) { return std::isfinite(x) ? fmt::format("{:.6g}", x) : std::string(); };
+      out << fmt::format("{},{:.4f},{:.6g},{:.6g},{:.8g},{},{},{},{:d}", t.ranges[r].name, sigma, s.eps_1, s.eps_2, R,
+                         cell(R * p.omega_e * p.wheel_radius / p.final_drive / units::kmh),
+                         cell(k.ratio(t.pump.shaft, a, b) * p.omega_e / units::rpm), cell(k.ratio(t.motor.shaft, a, b) * p.omega_e / units::rpm),
                          int(R >= lo - 1e-12 && R <= hi + 1e-12));
-      for (std::size_t m = 0; m < t.members.size(); ++m) out << fmt::format(",{:.6g}", k.ratio(int(m), a, b) * p.omega_e / units::rpm);
+      for (std::size_t m = 0; m < t.members.size(); ++m) out << "," << cell(k.ratio(int(m), a, b) * p.omega_e / units::rpm);
       out << "\n";
     }
   }

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <string>
 
+#include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
 namespace hmt::io {
@@ -19,5 +20,9 @@ std::string output_prefix(const std::string& dir, const std::string& input);
 
 // A number for JSON, null where it is not finite (JSON has no NaN).
 inline nlohmann::json number_or_null(double x) { return std::isfinite(x) ? nlohmann::json(x) : nlohmann::json(nullptr); }
+// A number in a text report, or "-" where there is none (not finite): a report never prints nan or inf.
+inline std::string text_number(double x, const char* spec = "{:g}") {
+  return std::isfinite(x) ? fmt::format(fmt::runtime(spec), x) : std::string("-");
+}
 
 }  // namespace hmt::io
