@@ -17,7 +17,9 @@ The C++ core, from Python:
   ``evaluate_batch(X, threads)`` on the exact model, and ``optimise()`` (as ``hmt optimise``:
   the exact-model optimum).
 - ``load_cycle_problem(path)`` reads a work-cycle problem (as ``hmt simulate``); its
-  ``run(progress=None, check=True)`` returns the totals with the energy audit (the fields
+  ``run(progress=None, check=True, method=None, strategy=None)`` (``method``: ``"dynamic"``
+  or ``"quasi_static"``, ``strategy``: ``"set_speed"`` or ``"operating_line"``, as
+  ``hmt simulate --method/--strategy``; None: the file's) returns the totals with the energy audit (the fields
   of ``hmt simulate --format json``), the time series as NumPy arrays named and scaled as
   the CSV's columns (``t_s``, ``v_kmh``, ``dp_bar``, …) and the summary text. Ctrl-C stops
   a run (KeyboardInterrupt); a run that fails raises ``SimulationError`` unless

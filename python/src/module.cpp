@@ -534,7 +534,27 @@ PYBIND11_MODULE(_hmtkit, m) {
       .def_property_readonly("duration_s", [](const io::CycleProblem& p) { return p.cycle.t_end; })
       .def_property_readonly("has_trace", [](const io::CycleProblem& p) { return bool(p.cycle.trace); })
       .def_property_readonly("machine", [](const io::CycleProblem& p) { return p.machine; })
-      .def("run", &run_cycle_problem, py::arg("progress") = py::none(), py::arg("check") = true);
+      .def(
+          "run",
+          [](const io::CycleProblem& p0, const py::object& progress, bool check, const std::optional<std::string>& method,
+             const std::optional<std::string>& strategy) {
+            // method / strategy: as hmt simulate's --method and --strategy (None: the file's).
+            io::CycleProblem p = p0;
+            if (method) {
+              if (*method != "dynamic" && *method != "quasi_static")
+                throw std::invalid_argument("method: '" + *method + "' is not dynamic or quasi_static");
+              io::set_method(p, *method == "dynamic" ? SimulationOptions::Method::dynamic : SimulationOptions::Method::quasi_static);
+            }
+            if (strategy) {
+              if (*strategy != "set_speed" && *strategy != "operating_line")
+                throw std::invalid_argument("strategy: '" + *strategy + "' is not set_speed or operating_line");
+              io::set_strategy(p, *strategy == "set_speed" ? EngineControl::Strategy::set_speed
+                                                           : EngineControl::Strategy::operating_line);
+            }
+            return run_cycle_problem(p, progress, check);
+          },
+          py::arg("progress") = py::none(), py::arg("check") = true, py::arg("method") = py::none(),
+          py::arg("strategy") = py::none());
   m.def("load_cycle_problem", [](const std::string& path) { return io::load_cycle_problem(path); }, py::arg("path"));
   m.def("parse_cycle_problem", [](const std::string& text, const std::string& path) { return io::parse_cycle_problem(text, path); },
         py::arg("text"), py::arg("path") = "<string>");

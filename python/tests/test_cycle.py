@@ -106,3 +106,28 @@ def test_a_series_beyond_the_memory_budget_is_refused(problems, monkeypatch):
         p.run()
     monkeypatch.delenv("HMT_MEMORY_LIMIT_MB")
     assert p.run()["status"] == "ok"
+
+
+def test_run_takes_the_method_and_the_strategy_of_hmt_simulate(problems):
+    # The SORT 1 bus with its fuel map: the operating line burns less than the set speed, on
+    # either model, and the quasi-static totals are the dynamic ones within 3 %.
+    p = hmtkit.load_cycle_problem(str(problems / "sort1_bus.toml"))
+    fuel = {}
+    for method in ("dynamic", "quasi_static"):
+        for strategy in ("set_speed", "operating_line"):
+            t = p.run(method=method, strategy=strategy)["totals"]
+            assert t["method"] == method
+            assert t["fuel_status"] in ("ok", "outside_map")
+            fuel[method, strategy] = t["fuel_g"]
+    for method in ("dynamic", "quasi_static"):
+        assert fuel[method, "operating_line"] < fuel[method, "set_speed"]
+    for strategy in ("set_speed", "operating_line"):
+        assert fuel["quasi_static", strategy] == pytest.approx(fuel["dynamic", strategy], rel=0.03)
+    with pytest.raises(ValueError, match="quasi_static"):
+        p.run(method="backward")
+    # A cycle of schedules has no trace to work back, nor a fuel map for the operating line.
+    s = hmtkit.load_cycle_problem(str(problems / "thesis_scenario_1.toml"))
+    with pytest.raises(ValueError, match="trace"):
+        s.run(method="quasi_static")
+    with pytest.raises(ValueError, match="fuel map"):
+        s.run(strategy="operating_line")
