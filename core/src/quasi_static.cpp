@@ -224,11 +224,12 @@ SimulationResult<double> simulate_quasi_static(const PowertrainSpec<double>& spe
         kinematics(y, k, v_end[k], lo);
         double g_lo = excess(y, solve_one(y));
         int side = 0;
-        for (int it = 0; it < 10 && g_lo < 0.0 && std::abs(hi - lo) > 1e-9 * std::max(1.0, std::abs(hi)); ++it) {
+        // (Converged tightly: a design's finite-difference gradient sees this end speed.)
+        for (int it = 0; it < 40 && g_lo < 0.0 && std::abs(hi - lo) > 1e-13 * std::max(1.0, std::abs(hi)); ++it) {
           const double mid = g_hi >= 1.0 ? 0.5 * (lo + hi) : lo + (hi - lo) * g_lo / (g_lo - g_hi);
           kinematics(y, k, v_end[k], mid);
           const double g = excess(y, solve_one(y));
-          if (std::abs(g) < 1e-5) {  // at the limit to 0.001 % of its torque or pressure
+          if (std::abs(g) < 1e-12) {
             lo = mid;
             break;
           }
