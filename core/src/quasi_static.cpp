@@ -213,22 +213,33 @@ SimulationResult<double> simulate_quasi_static(const PowertrainSpec<double>& spe
       const bool on_trace = v_end[k] == tr.speed(grid[k]);
       if (on_trace && !over(iv[k], op[k])) continue;
       const double want = tr.speed(grid[k + 1]);
-      Interval x;
-      kinematics(x, k, v_end[k], want);
-      OperatingPoint<double> p = solve_one(x);
+      // On the trace, the batch's solve of this interval stands as the first try.
+      Interval x = iv[k];
+      OperatingPoint<double> p = op[k];
+      if (!on_trace) {
+        kinematics(x, k, v_end[k], want);
+        p = solve_one(x);
+      }
       if (over(x, p) && x.a * (want >= 0 ? 1.0 : -1.0) > 0.0) {
         // The highest end speed the machine reaches: the root of the excess between the start's
         // speed (no acceleration) and the trace's, by regula falsi (Illinois), kept bracketed.
         double lo = v_end[k], hi = want, g_hi = excess(x, p);
         Interval y;
         kinematics(y, k, v_end[k], lo);
-        double g_lo = excess(y, solve_one(y));
+        OperatingPoint<double> p_lo = solve_one(y);  // the bracket's feasible end, kept
+        double g_lo = excess(y, p_lo);
+        Interval x_lo = y;
         int side = 0;
         // (Converged tightly: a design's finite-difference gradient sees this end speed.)
         for (int it = 0; it < 40 && g_lo < 0.0 && std::abs(hi - lo) > 1e-13 * std::max(1.0, std::abs(hi)); ++it) {
           const double mid = g_hi >= 1.0 ? 0.5 * (lo + hi) : lo + (hi - lo) * g_lo / (g_lo - g_hi);
           kinematics(y, k, v_end[k], mid);
-          const double g = excess(y, solve_one(y));
+          const OperatingPoint<double> q = solve_one(y);
+          const double g = excess(y, q);
+          if (g <= 0.0) {
+            x_lo = y;
+            p_lo = q;
+          }
           if (std::abs(g) < 1e-12) {
             lo = mid;
             break;
@@ -245,8 +256,8 @@ SimulationResult<double> simulate_quasi_static(const PowertrainSpec<double>& spe
             side = 1;
           }
         }
-        kinematics(x, k, v_end[k], lo);
-        p = solve_one(x);
+        x = x_lo;
+        p = p_lo;
         missed[k] = 1;
       } else if (!on_trace) {
         missed[k] = 1;  // catching up
