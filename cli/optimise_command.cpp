@@ -457,7 +457,7 @@ int run_layout_design(const OptimiseArgs& a, const io::DesignFile& file, const d
   std::cout << fmt::format("hmt optimise — {}\n{}\n\n", L.name.empty() ? a.problem : L.name, L.description);
   std::cout << fmt::format("  status     {}   (layout search; inner solver {})\n", j["status"].get<std::string>(), spec.solver.name());
   std::cout << fmt::format("  objective  {}: {} (start design: {})\n", j["objective_kind"].get<std::string>(),
-                           ok ? fmt::format("{:.6g}", eb.objective) : "—", e0.solved ? fmt::format("{:.6g}", e0.objective) : "no solution");
+                           ok ? fmt::format("{:.6g}", eb.objective) : "-", e0.solved ? fmt::format("{:.6g}", e0.objective) : "no solution");
   std::cout << fmt::format("  search     {} combinations, {} lattice points that cannot assemble skipped, {} evaluations, {:.2f} s on {} threads\n",
                            res.combinations, res.skipped, res.evaluations, res.wall_s, resolve_threads(a.threads));
   std::cout << "             " << res.guarantee << "\n\n";
@@ -470,7 +470,7 @@ int run_layout_design(const OptimiseArgs& a, const io::DesignFile& file, const d
   if (!pts.empty() && L.objective != design::LayoutObjective::shift_targets) {
     std::cout << "\n  duty point                           weight  range      eta   P_loss kW   Δp bar   eps_1   eps_2  status\n";
     for (const auto& q : pts) {
-      const auto n = [](const nlohmann::json& x, const char* f) { return x.is_null() ? std::string("—") : fmt::format(fmt::runtime(f), x.get<double>()); };
+      const auto n = [](const nlohmann::json& x, const char* f) { return x.is_null() ? std::string("-") : fmt::format(fmt::runtime(f), x.get<double>()); };
       std::cout << fmt::format("  {:>6.2f} km/h {:>6.2f} kN {:<14} {:>6.3f}  {:<7} {:>6} {:>10} {:>8} {:>7} {:>7}  {}\n", q["v_kmh"].get<double>(),
                                q["F_kN"].get<double>(), q["label"].get<std::string>(), q["weight"].get<double>(), q["range"].get<std::string>(),
                                n(q["eta"], "{:.4f}"), n(q["P_loss_kW"], "{:.2f}"), n(q["dp_bar"], "{:.0f}"), n(q["eps_1"], "{:.3f}"),
@@ -480,7 +480,7 @@ int run_layout_design(const OptimiseArgs& a, const io::DesignFile& file, const d
   if (!pts.empty() && L.objective == design::LayoutObjective::shift_targets) {
     std::cout << "\n  point                          target km/h   eps_1   |  start km/h   eps_1  |  optimum km/h   eps_1\n";
     for (const auto& q : pts) {
-      const auto n = [](const nlohmann::json& x, const char* f) { return x.is_null() ? std::string("—") : fmt::format(fmt::runtime(f), x.get<double>()); };
+      const auto n = [](const nlohmann::json& x, const char* f) { return x.is_null() ? std::string("-") : fmt::format(fmt::runtime(f), x.get<double>()); };
       std::cout << fmt::format("  {:<30} {:>11.2f} {:>7.3f}   | {:>11} {:>7} | {:>13} {:>7}\n", q["point"].get<std::string>(),
                                q["target_kmh"].get<double>(), q["target_eps_1"].get<double>(), n(q["start_v_kmh"], "{:.2f}"),
                                n(q["start_eps_1"], "{:.3f}"), n(q["v_kmh"], "{:.2f}"), n(q["eps_1"], "{:.3f}"));
@@ -688,7 +688,7 @@ int run_optimise(const OptimiseArgs& args) {
                      : p.objective == design::Objective::size ? "installed size V_1 + V_2 [cm³/rev]"
                                                               : "loss [kW] + weight × size";
   std::cout << fmt::format("  objective  {}: {} (base design {}{})\n", what,
-                           r.eval.solved ? fmt::format("{:.4f}", r.eval.objective) : "—",
+                           r.eval.solved ? fmt::format("{:.4f}", r.eval.objective) : "-",
                            base.solved ? fmt::format("{:.4f}", base.objective) : "not solvable", base_ok || !base.solved ? "" : ", infeasible");
   if (base.solved && !base_ok) {
     std::string why;
@@ -730,7 +730,7 @@ int run_optimise(const OptimiseArgs& args) {
   const nlohmann::json &po = j["points"], &pb = j["baseline_points"];
   for (std::size_t i = 0; i < po.size(); ++i) {
     const auto num = [](const nlohmann::json& x, const char* k, const char* f) {
-      return x[k].is_null() ? std::string("—") : fmt::format(fmt::runtime(f), x[k].get<double>());
+      return x[k].is_null() ? std::string("-") : fmt::format(fmt::runtime(f), x[k].get<double>());
     };
     std::cout << fmt::format("  {:>6.2f} km/h {:>6.2f} kN {:>7.3f} {:>10} {:>8} {:>11} {:>7} {:>7} {:>7}{}\n", po[i]["v_kmh"].get<double>(),
                              po[i]["F_kN"].get<double>(), po[i]["weight"].get<double>(), num(pb[i], "eta", "{:.4f}"),

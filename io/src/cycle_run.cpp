@@ -212,9 +212,13 @@ std::string cycle_summary(const CycleProblem& p, const CycleRun& run) {
                    (T.kinetic_end - T.kinetic_start) / 1e3, (T.hydraulic_end - T.hydraulic_start) / 1e3,
                    (T.E[energy::work_load] + T.E[energy::work_draft] + T.E[energy::work_grade]) / 1e3, T.loss_total / 1e3,
                    T.residual, E > 0 ? T.residual / E : 0.0);
-  o << fmt::format("  accuracy step error of E_engine {} (twice the step, Richardson); the audit's residual measures the "
-                   "model's consistency, not this\n",
-                   run.step_error_estimate ? fmt::format("≈ {:.1e}", *run.step_error_estimate) : std::string("-"));
+  if (p.options.method == SimulationOptions::Method::quasi_static)
+    o << "  accuracy quasi-static on the trace's grid: no time step to halve (no step error estimate); the dynamic run "
+         "(--method dynamic) is its reference\n";
+  else
+    o << fmt::format("  accuracy step error of E_engine {} (twice the step, Richardson); the audit's residual measures the "
+                     "model's consistency, not this\n",
+                     run.step_error_estimate ? fmt::format("≈ {:.1e}", *run.step_error_estimate) : std::string("-"));
   o << fmt::format("  brakes   {:.1f} kJ, of which {:.2f} kJ while the transmission drove; {:.1f} kJ driven back into the engine\n",
                    T.E[energy::brakes] / 1e3, T.E[energy::brake_driving] / 1e3, T.E[energy::engine_back] / 1e3);
   o << fmt::format("  peaks    |Δp| {:.1f} bar, pump {:.0f} rpm, motor {:.0f} rpm, relief {:.2f} L/min; engine ≥ {:.0f} rpm\n",

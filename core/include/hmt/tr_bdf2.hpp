@@ -261,12 +261,27 @@ template <class System, class V> class TrBdf2 {
         m = num::max(m, W(num::abs(di) / W(opt_.newton_tolerance * W(sys_.scale(i) + num::abs(yi)))));
         poison = poison + W(di * 0.0) + W(yi * 0.0);
       }
+      // Converged when the error left after this update is within the tolerance: the update
+      // itself within it, or (Hairer & Wanner's test) η·|Δy| ≤ κ with η = θ/(1 − θ) from the
+      // contraction θ of the last two updates — or, at the first iteration, the η the previous
+      // stage ended with, while the kept matrix contracts as fast (a Jet's derivative parts
+      // need the plain test: they converge only as fast as the matrix is exact).
+      // κ = 0.1: the error left a tenth of the tolerance, so that the iteration's error stays
+      // below the step's at the finest steps of the convergence study (order 2 down to 0.0025 s).
+      constexpr double kappa = 0.1;
       std::array<bool, L> ok{};
       std::array<double, L> norm{};
       for (int k = 0; k < L; ++k) {
         const bool finite = std::isfinite(num::to_double(poison, k));
         norm[k] = num::to_double(m, k);
-        ok[k] = norm[k] <= 1.0 && finite;
+        double eta = eta_[k];
+        if (it > 0 && last_norm[k] > 0.0) {
+          const double theta = norm[k] / last_norm[k];
+          eta = theta < 1.0 ? theta / (1.0 - theta) : 1e300;
+        }
+        const bool rate_test = !polish && eta < 1.0 && eta * norm[k] <= kappa;
+        ok[k] = (norm[k] <= 1.0 || rate_test) && finite;
+        if (ok[k] && it > 0 && !done[k]) eta_[k] = std::max(eta, 1e-3);  // (a lane done before is frozen)
         if (!finite) done[k] = true;  // a diverged lane stops (and is not converged)
       }
       std::array<bool, L> hold{};
@@ -394,6 +409,13 @@ template <class System, class V> class TrBdf2 {
   const System& sys_;
   IntegratorOptions opt_;
   IntegratorStats stats_;
+  // Per lane, the Newton iteration's last rate estimate η = θ/(1 − θ) (θ the contraction of
+  // successive updates), carried from stage to stage: the stopping test below.
+  std::array<double, detail::lanes_of<V>> eta_ = [] {
+    std::array<double, detail::lanes_of<V>> e{};
+    e.fill(1.0);
+    return e;
+  }();
   std::array<Lu, L> saved_lu_{};  // the iteration matrix of the last full step, per lane
   std::array<bool, L> saved_{};
   double saved_h_ = 0.0;
