@@ -27,7 +27,8 @@ add_executable(hmt_tests
   test_range_circuit.cpp
   test_layout_design.cpp
   test_sampling.cpp
-  test_fuel_map.cpp)
+  test_fuel_map.cpp
+  test_quasi_static.cpp)
 add_subdirectory(fuzz)
 target_link_libraries(hmt_tests PRIVATE hmt_fuzz_targets hmt_reference hmt_core hmt_io hmt_fitting hmt_design Catch2::Catch2 Ceres::ceres NLopt::nlopt PkgConfig::IPOPT hmt_options)
 target_compile_definitions(hmt_tests PRIVATE
