@@ -323,7 +323,19 @@ template <class System, class V> class TrBdf2 {
   std::array<bool, L> attempt(double t, double h, V* y, V* q, int depth, const std::array<bool, L>& active) {
     std::array<V, N> f0, f1, f2, c, y1, y2;
     std::array<V, Q> g0, g1, g2;
-    eval(t, y, f0.data(), g0.data());
+    // First same as last: a step that starts where the last full one ended (the same time and
+    // state, bit for bit) takes that step's final evaluation.
+    bool fsal = fsal_valid_ && depth == 0 && t == fsal_t_;
+    for (int i = 0; i < N && fsal; ++i)
+      for (int k = 0; k < L && fsal; ++k) fsal = num::to_double(y[i], k) == num::to_double(fsal_y_[i], k);
+    if constexpr (!std::is_floating_point_v<V> && !num::is_lanes_v<V>) fsal = fsal && jet_equal(y, fsal_y_.data());
+    if (fsal) {
+      f0 = fsal_f_;
+      g0 = fsal_g_;
+    } else {
+      eval(t, y, f0.data(), g0.data());
+    }
+    fsal_valid_ = false;
     constexpr bool is_jet = !std::is_floating_point_v<V> && !num::is_lanes_v<V>;
     // Steps of one size differ by round-off (t_{n+1} − t_n): the same size to 1e-9.
     const bool reuse = opt_.reuse_jacobian && !is_jet && depth == 0 && std::abs(h - saved_h_) <= 1e-9 * h;
@@ -403,8 +415,32 @@ template <class System, class V> class TrBdf2 {
       q[i] = num::select(take_full, q_new[i], any_retry ? num::select(take_half, q_half[i], q[i]) : q[i]);
     std::array<bool, L> result{};
     for (int k = 0; k < L; ++k) result[k] = active[k] ? (good[k] || half_ok[k]) : true;
+    if (depth == 0 && !any_retry) {
+      bool all = true;
+      for (int k = 0; k < L; ++k) all = all && (!active[k] || good[k]);
+      if (all) {
+        fsal_valid_ = true;
+        fsal_t_ = t + h;
+        fsal_y_ = y2;
+        fsal_f_ = f2;
+        fsal_g_ = g2;
+      }
+    }
     return result;
   }
+
+  // A Jet's derivative parts too (the value parts compared above).
+  static bool jet_equal(const V* a, const V* b) {
+    if constexpr (!std::is_floating_point_v<V> && !num::is_lanes_v<V>) {
+      for (int i = 0; i < N; ++i)
+        if (!(a[i].a == b[i].a) || !(a[i].v == b[i].v)) return false;
+    }
+    return true;
+  }
+  bool fsal_valid_ = false;
+  double fsal_t_ = 0.0;
+  std::array<V, N> fsal_y_{}, fsal_f_{};
+  std::array<V, Q> fsal_g_{};
 
   const System& sys_;
   IntegratorOptions opt_;
