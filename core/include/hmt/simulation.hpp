@@ -393,8 +393,11 @@ std::array<SimulationResult<lane_scalar_t<V>>, detail::lanes_of<V>> simulate_lan
   double last_dir = 1.0;  // the trace's direction when it last moved (rollback at its standstills)
   const auto track = [&](double t, double dt) {
     const UnitSpeeds<V> w = unit_speeds(pt.circuit, y[state::omega_e], y[state::omega_o]);
+    // The commands at the step end, for the fuel map's bounds and the lag's causes (once).
+    std::optional<Commands<V>> commands;
+    if ((pt.engine.fuel_map || cycle.trace) && dt > 0.0) commands = cycle_commands(pt, cycle, t, y.data());
     if (pt.engine.fuel_map && dt > 0.0) {
-      const Commands<V> c = cycle_commands(pt, cycle, t, y.data());
+      const Commands<V>& c = *commands;
       const V u = num::clamp(pt.engine.governor_raw(y[state::omega_e], c.omega_set, y[state::governor]), num::constant<V>(0.0),
                              num::constant<V>(1.0));
       const V T_e = pt.engine.torque(y[state::omega_e], u);
@@ -411,7 +414,7 @@ std::array<SimulationResult<lane_scalar_t<V>>, detail::lanes_of<V>> simulate_lan
     if (cycle.trace && dt > 0.0) {
       // Where the machine lags the trace, why.
       const double dir = v_ref < 0.0 ? -1.0 : 1.0;
-      const Commands<V> c = cycle_commands(pt, cycle, t, y.data());
+      const Commands<V>& c = *commands;
       const V u_raw = pt.engine.governor_raw(y[state::omega_e], c.omega_set, y[state::governor]);
       for (int k = 0; k < L; ++k) {
         if (!alive[k]) continue;

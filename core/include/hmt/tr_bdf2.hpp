@@ -339,21 +339,23 @@ template <class System, class V> class TrBdf2 {
     constexpr bool is_jet = !std::is_floating_point_v<V> && !num::is_lanes_v<V>;
     // Steps of one size differ by round-off (t_{n+1} − t_n): the same size to 1e-9.
     const bool reuse = opt_.reuse_jacobian && !is_jet && depth == 0 && std::abs(h - saved_h_) <= 1e-9 * h;
-    Matrices mat;
-    std::array<Lu, L>& lu = mat.lu;
     std::array<bool, L> ok = active;
     bool need = false;
     for (int k = 0; k < L; ++k) need = need || (active[k] && !(reuse && saved_[k]));
-    std::array<bool, L> factored{};
-    if (need) factored = jacobian(t, y, f0.data(), h, lu);
-    for (int k = 0; k < L; ++k) {
-      if (reuse && saved_[k]) {
-        lu[k] = saved_lu_[k];
-        factored[k] = true;
+    // Every active lane keeps its matrix: the kept ones in place (no copy, no repacking of the
+    // lanes' interleaved form); else a fresh set with the kept lanes copied in.
+    Matrices local;
+    Matrices& mat = need ? local : saved_mat_;
+    if (need) {
+      std::array<Lu, L>& lu = mat.lu;
+      const std::array<bool, L> factored = jacobian(t, y, f0.data(), h, lu);
+      for (int k = 0; k < L; ++k) {
+        const bool kept = reuse && saved_[k];
+        if (kept) lu[k] = saved_mat_.lu[k];
+        ok[k] = ok[k] && (kept || factored[k]);  // a singular matrix: half steps
       }
-      ok[k] = ok[k] && factored[k];  // a singular matrix: half steps
+      mat.update();
     }
-    mat.update();
     // Stage 1: trapezoidal rule to t + γh, from the explicit Euler guess.
     for (int i = 0; i < N; ++i) {
       c[i] = V(y[i] + d * h * f0[i]);
@@ -373,11 +375,16 @@ template <class System, class V> class TrBdf2 {
       // Keep the matrix (refreshed in Newton where it was slow) of each lane that converged.
       if (!(std::abs(h - saved_h_) <= 1e-9 * h)) saved_.fill(false);
       saved_h_ = h;
+      bool copied = false;
       for (int k = 0; k < L; ++k)
         if (active[k]) {
           saved_[k] = conv2[k];
-          if (conv2[k]) saved_lu_[k] = lu[k];
+          if (conv2[k] && &mat != &saved_mat_) {
+            saved_mat_.lu[k] = mat.lu[k];
+            copied = true;
+          }
         }
+      if (copied) saved_mat_.update();
     }
     eval(t + h, y2.data(), f2.data(), g2.data());
 
@@ -452,7 +459,7 @@ template <class System, class V> class TrBdf2 {
     e.fill(1.0);
     return e;
   }();
-  std::array<Lu, L> saved_lu_{};  // the iteration matrix of the last full step, per lane
+  Matrices saved_mat_{};  // the iteration matrices of the last full step, per lane (and packed)
   std::array<bool, L> saved_{};
   double saved_h_ = 0.0;
 };
