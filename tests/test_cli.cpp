@@ -1480,3 +1480,25 @@ TEST_CASE("The bus fuel design: searched quasi-static on the operating line, ver
   CHECK(std::abs(qs_opt / dyn_opt - 1) <= 0.03);
   CHECK(std::abs(qs_base / dyn_base - 1) <= 0.03);
 }
+
+TEST_CASE("hmt simulate with a fuel map draws the engine map with its operating line", "[cli][simulate][fuel]") {
+  if (std::system("command -v gnuplot >/dev/null 2>&1") != 0) {
+    WARN("gnuplot not found: the engine-map plot is not checked");
+    return;
+  }
+  const fs::path out = temp_dir() / "engine_map";
+  const Run r = hmt("simulate " + std::string(HMT_SOURCE_DIR) + "/problems/sort2_bus.toml --strategy operating_line --out-dir " +
+                    out.string());
+  INFO(r.out);
+  REQUIRE(r.code == 0);
+  CHECK(r.out.find("gnuplot failed") == std::string::npos);
+  for (const char* png : {"sort2_bus_series.png", "sort2_bus_energy.png", "sort2_bus_engine_map.png"}) {
+    INFO(png);
+    REQUIRE(fs::exists(out / png));
+    CHECK(fs::file_size(out / png) > 20000);
+  }
+  // The plotted line is the JSON's: the curves file holds the full-load curve, then the line.
+  const std::string curves = read(out / "sort2_bus_engine_curves.dat");
+  CHECK(curves.find("\n\n\n") != std::string::npos);
+  CHECK(std::count(curves.begin(), curves.end(), '\n') > 300);
+}
