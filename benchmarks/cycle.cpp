@@ -41,6 +41,17 @@ namespace {
 
 double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
+// The best wall time of `reps` runs of the problem as its options say, and the last result.
+double best_of(int reps, const io::CycleProblem& cp, SimulationResult<double>& r) {
+  double best = 1e300;
+  for (int k = 0; k < reps; ++k) {
+    const auto t0 = Clock::now();
+    r = simulate(cp.spec, cp.cycle, cp.options);
+    best = std::min(best, seconds_since(t0));
+  }
+  return best;
+}
+
 std::vector<std::string> split(const std::string& s) {
   std::vector<std::string> r;
   std::stringstream in(s);
@@ -99,14 +110,8 @@ int main(int argc, char** argv) {
   for (const std::string& p : problems) {
     io::CycleProblem cp = io::load_cycle_problem(p);
     cp.options.output_interval = 0.0;
-    const int reps = check ? 1 : 3;
-    double best = 1e300;
     SimulationResult<double> r;
-    for (int k = 0; k < reps; ++k) {
-      const auto t0 = Clock::now();
-      r = simulate(cp.spec, cp.cycle, cp.options);
-      best = std::min(best, seconds_since(t0));
-    }
+    const double best = best_of(check ? 1 : 3, cp, r);
     if (!r.ok()) {
       std::fprintf(stderr, "cycle: %s: %s\n", p.c_str(), r.message.c_str());
       ok = false;
@@ -128,14 +133,8 @@ int main(int argc, char** argv) {
       io::CycleProblem cp = cp0;
       cp.options.method = SimulationOptions::Method::quasi_static;
       cp.options.quasi_static_step = 0.0;
-      const int reps = check ? 1 : 200;
-      double best = 1e300;
       SimulationResult<double> r;
-      for (int k = 0; k < reps; ++k) {
-        const auto t0 = Clock::now();
-        r = simulate(cp.spec, cp.cycle, cp.options);
-        best = std::min(best, seconds_since(t0));
-      }
+      const double best = best_of(check ? 1 : 200, cp, r);
       const SimulationResult<double> d = simulate(cp0.spec, cp0.cycle, cp0.options);
       std::printf("%-34s %9.1f %10lld %12.6f %14.3g %+11.2f%%\n", cp.name.substr(0, 34).c_str(), r.totals.t_end,
                   (long long)r.stats.steps, best, r.totals.t_end / best,

@@ -76,17 +76,8 @@ SimulationResult<double> simulate_quasi_static(const PowertrainSpec<double>& spe
       return v + std::atanh(r) * (std::abs(v) + veh.tyre.e) / veh.tyre.k;
     };
     std::vector<Interval> iv(n);
-    // The wheel-to-output chain at brake torque B (the road's forces fixed by v, a).
+    // The wheel-to-output chain at brake torque B (the road's forces, set by kinematics, fixed).
     const auto wheel_side = [&](Interval& x, double B) {
-      const auto road = pt.road_forces(x.v, x.grade, x.load);
-      x.F_resist = road.total();
-      x.F_t = slip ? x.F_resist + veh.mass * x.a : x.F_resist;
-      x.rolling = road.rolling;
-      x.aero = road.aero;
-      x.viscous = road.viscous;
-      x.work_grade = road.grade;
-      x.work_draft = road.draft;
-      x.work_load = road.load;
       const double w_w = x.v_r / r_w;
       const auto wheel = pt.wheel_torques(x.v_r, w_w, 0.0);
       x.friction = wheel.friction;
@@ -110,10 +101,17 @@ SimulationResult<double> simulate_quasi_static(const PowertrainSpec<double>& spe
       x.dw_e = (we1 - we0) / x.dt;
       x.grade = cycle.schedules.grade(x.t);
       x.load = cycle.schedules.load_force(x.t);
-      // The slip follows the tractive force; the output's rate is the rim's.
+      // The road's forces; the slip follows the tractive force; the output's rate is the rim's.
       const auto road = pt.road_forces(x.v, x.grade, x.load);
-      const double F_t = slip ? road.total() + veh.mass * x.a : road.total();
-      x.v_r = rim(x.v, F_t);
+      x.F_resist = road.total();
+      x.F_t = slip ? x.F_resist + veh.mass * x.a : x.F_resist;
+      x.rolling = road.rolling;
+      x.aero = road.aero;
+      x.viscous = road.viscous;
+      x.work_grade = road.grade;
+      x.work_draft = road.draft;
+      x.work_load = road.load;
+      x.v_r = rim(x.v, x.F_t);
       x.w_o = x.v_r * i_fr / r_w;
       x.dw_o = x.a * i_fr / r_w;
       wheel_side(x, 0.0);
@@ -189,18 +187,15 @@ SimulationResult<double> simulate_quasi_static(const PowertrainSpec<double>& spe
     }
     // Trace misses, as the vehicle simulators count them: where an interval asks more than the
     // machine gives (the engine beyond full load, the loop beyond its relief setting, no steady
-    // point), the vehicle accelerates as far as it can (bisection on its end speed), and the
+    // point), the vehicle accelerates as far as it can (regula falsi on its end speed), and the
     // intervals after it start from the speed it reached, catching up as fast as the machine
     // allows; the rest of the trace, once rejoined, keeps the batch's solves. Scalar solves.
-    const auto over = [&](const Interval& x, const OperatingPoint<double>& p) {
-      if (!(p.status == 0.0 && std::isfinite(p.M_e))) return true;
-      return engine_torque(x, p) > eng.full_load_torque(x.w_e) * (1 + 1e-9) || std::abs(p.dp) > p_relief_all;
-    };
     // How far an interval is over the machine's limits (≤ 0 within them; 1 without a steady point).
     const auto excess = [&](const Interval& x, const OperatingPoint<double>& p) {
       if (!(p.status == 0.0 && std::isfinite(p.M_e))) return 1.0;
       return std::max(engine_torque(x, p) / std::max(eng.full_load_torque(x.w_e), 1e-9) - 1.0, std::abs(p.dp) / p_relief_all - 1.0);
     };
+    const auto over = [&](const Interval& x, const OperatingPoint<double>& p) { return excess(x, p) > 1e-9; };
     std::vector<char> missed(n, 0);
     with_kernel(spec.transmission, so, [&](const auto& kern) {
     // (A solve started from a neighbour's (s, Δp) can converge to another branch of the

@@ -42,6 +42,22 @@ int CsvRows::column(std::string_view name) const {
   return -1;
 }
 
+std::vector<int> CsvRows::columns(const std::vector<std::string>& names) const {
+  std::vector<int> col(names.size(), -1);
+  for (std::size_t i = 0; i < header_.size(); ++i) {
+    std::size_t k = 0;
+    while (k < names.size() && names[k] != header_[i]) ++k;
+    if (k == names.size()) {
+      std::string list;
+      for (const std::string& n : names) list += (list.empty() ? "" : ", ") + n;
+      fail(fmt::format("column '{}': not one of {}", one_line(header_[i]), list));
+    }
+    if (col[k] >= 0) fail(fmt::format("column '{}' appears twice", one_line(header_[i])));
+    col[k] = int(i);
+  }
+  return col;
+}
+
 double CsvRows::number(int col) const {
   const std::string& c = cells_[std::size_t(col)];
   double v = 0;

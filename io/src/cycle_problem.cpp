@@ -394,14 +394,10 @@ void parse_trace_csv(const std::string& text, const std::string& path, WorkCycle
   PiecewiseLinear grade, load;
   int c_g = -1, c_f = -1;
   if (rows.read_header()) {
-    int c_t = -1, c_v = -1;
-    for (std::size_t i = 0; i < rows.header().size(); ++i) {
-      const std::string& h = rows.header()[i];
-      int* slot = h == "t_s" ? &c_t : h == "v_kmh" ? &c_v : h == "grade_pct" ? &c_g : h == "F_kN" ? &c_f : nullptr;
-      if (!slot) rows.fail(fmt::format("column '{}': not one of t_s, v_kmh, grade_pct, F_kN", one_line(h)));
-      if (*slot >= 0) rows.fail(fmt::format("column '{}' appears twice", one_line(h)));
-      *slot = int(i);
-    }
+    const std::vector<int> c = rows.columns({"t_s", "v_kmh", "grade_pct", "F_kN"});
+    const int c_t = c[0], c_v = c[1];
+    c_g = c[2];
+    c_f = c[3];
     if (c_t < 0 || c_v < 0) rows.fail("the header needs t_s and v_kmh");
     while (rows.next()) {
       const double t = rows.number(c_t), v = rows.number(c_v);

@@ -10,29 +10,12 @@
 #include "hmt/units.hpp"
 
 namespace hmt::io {
-namespace {
-
-// The header's columns: each of `names` once, no other.
-std::vector<int> columns(CsvRows& rows, const std::vector<std::string>& names, const std::string& wanted) {
-  std::vector<int> col(names.size(), -1);
-  for (std::size_t i = 0; i < rows.header().size(); ++i) {
-    const std::string& h = rows.header()[i];
-    std::size_t k = 0;
-    while (k < names.size() && names[k] != h) ++k;
-    if (k == names.size()) rows.fail(fmt::format("column '{}': not one of {}", one_line(h), wanted));
-    if (col[k] >= 0) rows.fail(fmt::format("column '{}' appears twice", one_line(h)));
-    col[k] = int(i);
-  }
-  return col;
-}
-
-}  // namespace
 
 PiecewiseLinear parse_full_load_csv(const std::string& text, const std::string& path) {
   CsvRows rows(text, path);
   PiecewiseLinear t;
   if (rows.read_header()) {
-    const std::vector<int> c = columns(rows, {"speed_rpm", "torque_Nm"}, "speed_rpm, torque_Nm");
+    const std::vector<int> c = rows.columns({"speed_rpm", "torque_Nm"});
     if (c[0] < 0 || c[1] < 0) rows.fail("the header needs speed_rpm and torque_Nm");
     while (rows.next()) {
       const double w = rows.number(c[0]), T = rows.number(c[1]);
@@ -52,8 +35,7 @@ FuelMap parse_fuel_map_csv(const std::string& text, const std::string& path) {
   CsvRows rows(text, path);
   FuelMap m;
   if (!rows.read_header()) throw ProblemError(fmt::format("{}: no header (speed_rpm, torque_Nm, fuel_g_per_kWh or fuel_g_per_s)", one_line(path)));
-  const std::vector<int> c = columns(rows, {"speed_rpm", "torque_Nm", "fuel_g_per_kWh", "fuel_g_per_s"},
-                                     "speed_rpm, torque_Nm, fuel_g_per_kWh, fuel_g_per_s");
+  const std::vector<int> c = rows.columns({"speed_rpm", "torque_Nm", "fuel_g_per_kWh", "fuel_g_per_s"});
   if (c[0] < 0 || c[1] < 0) rows.fail("the header needs speed_rpm and torque_Nm");
   if ((c[2] >= 0) == (c[3] >= 0)) rows.fail("the header needs one fuel column: fuel_g_per_kWh or fuel_g_per_s");
   const bool bsfc = c[2] >= 0;

@@ -24,6 +24,9 @@ class CsvRows {
   const std::string& shown() const { return shown_; }  // the path, on one line
 
   int column(std::string_view name) const;  // −1 when the header has no such column
+  // The header's column of each of `names` (−1 where absent); a header cell not among them, or
+  // one given twice, is "FILE:LINE: column 'X': not one of a, b, …" / "… appears twice".
+  std::vector<int> columns(const std::vector<std::string>& names) const;
   // The cell of column col as a finite number, else "FILE:LINE: NAME = 'CELL': not a finite number".
   double number(int col) const;
   [[noreturn]] void fail(const std::string& why) const;  // "FILE:LINE: why"
