@@ -25,7 +25,7 @@ while [ $# -gt 0 ]; do
     *) targets+=("$1"); shift ;;
   esac
 done
-[ ${#targets[@]} -eq 0 ] && targets=(steady_problem design_problem efficiency_map duty_csv catalogue cycle_problem trace_csv power_range topology_problem)
+[ ${#targets[@]} -eq 0 ] && targets=(steady_problem design_problem efficiency_map duty_csv catalogue cycle_problem trace_csv power_range topology_problem engine_csv)
 for t in "${targets[@]}"; do
   [ -x build-asan/tests/fuzz/fuzz_"$t" ] || { scripts/sanitize.sh --no-tests; break; }
 done
@@ -41,6 +41,8 @@ seed() {  # TARGET CORPUS
   case "$t" in
     steady_problem|design_problem|cycle_problem|power_range|topology_problem) cp -n problems/*.toml "$c"/ ;;
     trace_csv) cp -n problems/cycles/*.csv "$c"/ ;;
+    # the shipped engine files cut to their first 16 kB (the fuel map is 150 kB)
+    engine_csv) for m in problems/engines/*.csv; do [ -f "$c/$(basename "$m")" ] || head -c 16000 "$m" >"$c/$(basename "$m")"; done ;;
     duty_csv) cp -n problems/*.csv "$c"/ ;;
     # the public maps cut to their first 16 kB: a whole 100 kB map is slow to run and no richer
     efficiency_map) [ -d "$shared/efficiency-maps" ] && for m in "$shared"/efficiency-maps/*map*.csv; do [ -f "$c/$(basename "$m")" ] || head -c 16000 "$m" >"$c/$(basename "$m")"; done ;;

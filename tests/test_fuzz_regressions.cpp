@@ -47,6 +47,7 @@ TEST_CASE("Fuzz regression inputs and seeds run through every reader without a c
         name == "topology_problem")
       n += replay(t, problems, ".toml");
     if (name == "trace_csv") n += replay(t, problems / "cycles", ".csv");
+    if (name == "engine_csv") n += replay(t, problems / "engines", ".csv");
     if (name == "duty_csv") n += replay(t, problems, ".csv");
     INFO(t.name);
     CHECK(n > 0);

@@ -56,8 +56,10 @@ OperatingLine min_fuel_line(const EngineDynamics& e, double omega_lo, double ome
                                             "{:.0f}–{:.0f} rpm",
                                             omega_lo / units::rpm, omega_hi / units::rpm, m.speed.front() / units::rpm,
                                             m.speed.back() / units::rpm));
+  // The scan by count (a step below the speeds' round-off would not advance), at most 10⁵ speeds.
+  const double steps = std::min(std::ceil((hi - lo) / speed_step), 1e5);
   std::vector<double> w;
-  for (double x = lo; x < hi; x += speed_step) w.push_back(x);
+  for (int i = 0; i < int(steps); ++i) w.push_back(lo + (hi - lo) * double(i) / steps);
   w.push_back(hi);
   for (double x : m.speed)
     if (x > lo && x < hi) w.push_back(x);

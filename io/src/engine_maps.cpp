@@ -69,7 +69,9 @@ FuelMap parse_fuel_map_csv(const std::string& text, const std::string& path) {
       rows.fail(fmt::format("torque_Nm = {} at speed_rpm = {}: the first speed has {} here (every speed needs the same torques)", T, w,
                             j < m.torque.size() ? fmt::format("{}", m.torque[j]) : "no more rows"));
     }
-    m.z.push_back(bsfc ? f * 1e-3 / 3.6e6 : f * 1e-3);  // g/kWh → kg/J, g/s → kg/s
+    const double z = bsfc ? f * 1e-3 / 3.6e6 : f * 1e-3;  // g/kWh → kg/J, g/s → kg/s
+    if (bsfc && !(z > 0.0)) rows.fail(fmt::format("fuel_g_per_kWh = {}: too small to be a BSFC", f));
+    m.z.push_back(z);
     ++j;
   }
   if (m.speed.size() >= 2 && j != m.torque.size())

@@ -7,7 +7,7 @@ target_compile_definitions(hmt_fuzz_targets PRIVATE HMT_FUZZ_DIR="${PROJECT_SOUR
 hmt_fuzz_instrument(hmt_fuzz_targets)
 
 if(HMT_FUZZ)
-  foreach(t steady_problem design_problem efficiency_map duty_csv catalogue cycle_problem trace_csv power_range topology_problem)
+  foreach(t steady_problem design_problem efficiency_map duty_csv catalogue cycle_problem trace_csv power_range topology_problem engine_csv)
     add_executable(fuzz_${t} fuzz_main.cpp)
     target_compile_definitions(fuzz_${t} PRIVATE HMT_FUZZ_TARGET=${t})
     target_link_libraries(fuzz_${t} PRIVATE hmt_fuzz_targets hmt_options)

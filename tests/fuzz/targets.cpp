@@ -8,6 +8,8 @@
 #include "hmt/fitting/efficiency_map.hpp"
 #include "hmt/fitting/size_laws.hpp"
 #include "hmt/io/cycle_problem.hpp"
+#include "hmt/io/engine_maps.hpp"
+#include "hmt/operating_line.hpp"
 #include "hmt/io/design_problem.hpp"
 #include "hmt/io/steady_run.hpp"
 #include "hmt/io/study.hpp"
@@ -189,6 +191,48 @@ void trace_csv(const std::uint8_t* data, std::size_t size) {
   const PiecewiseLinear& v = c.trace->speed;
   for (std::size_t k = 0; k < v.x.size(); ++k)
     if (!(std::abs(v.y[k]) <= 400 * units::kmh) || (k > 0 && !(v.x[k] > v.x[k - 1]))) __builtin_trap();  // reversing: v < 0
+}
+
+void engine_csv(const std::uint8_t* data, std::size_t size) {
+  const std::string text = text_of(data, size);
+  if (size % 2 == 1) {
+    PiecewiseLinear curve;
+    try {
+      curve = io::parse_full_load_csv(text, "fuzz_full_load.csv");
+    } catch (const io::ProblemError&) {
+      return;
+    }
+    for (std::size_t k = 0; k < curve.x.size(); ++k)
+      if (!(curve.y[k] >= 0.0 && std::isfinite(curve.y[k])) || (k > 0 && !(curve.x[k] > curve.x[k - 1]))) __builtin_trap();
+    return;
+  }
+  FuelMap m;
+  try {
+    m = io::parse_fuel_map_csv(text, "fuzz_fuel_map.csv");
+  } catch (const io::ProblemError&) {
+    return;
+  }
+  m.validate("fuzz fuel map");  // what the reader accepted is a valid map
+  EngineDynamics e;
+  e.full_load = PiecewiseLinear{{m.speed.front(), m.speed.back()}, {m.torque.back(), m.torque.back()}};
+  e.drag = PiecewiseLinear{{0.0}, {0.0}};
+  try {
+    io::check_fuel_map(m, e, "fuzz_fuel_map.csv");
+  } catch (const io::ProblemError&) {
+    return;
+  }
+  e.fuel_map = m;
+  if (m.speed.size() * m.torque.size() > 4096) return;  // the line's search is O(powers × speeds)
+  OperatingLine l;
+  try {
+    l = min_fuel_line(e, m.speed.front(), m.speed.back(), 11, (m.speed.back() - m.speed.front()) / 200);
+  } catch (const std::invalid_argument&) {
+    return;  // no power within the map (a map of zero torques)
+  }
+  for (std::size_t k = 0; k < l.power.size(); ++k)
+    if (!std::isfinite(l.fuel_rate[k]) || !(l.speed[k] >= m.speed.front() && l.speed[k] <= m.speed.back()) ||
+        !(l.torque[k] >= m.torque.front() - 1e-9 * std::abs(m.torque.front()) && l.torque[k] <= m.torque.back() * (1 + 1e-9) + 1e-12))
+      __builtin_trap();
 }
 
 }  // namespace hmt::fuzz

@@ -31,6 +31,9 @@ void trace_csv(const std::uint8_t* data, std::size_t size);
 void power_range(const std::uint8_t* data, std::size_t size);
 // Topology problem files (`hmt ranges`); one that reads is analysed (at most 24 members).
 void topology_problem(const std::uint8_t* data, std::size_t size);
+// Engine data files ([engine] fuel_map, full_load_file; the size's parity picks which): a
+// fuel map that reads gets its minimum-fuel line under a full-load curve at its top torque.
+void engine_csv(const std::uint8_t* data, std::size_t size);
 
 struct NamedTarget {
   const char* name;
@@ -45,7 +48,8 @@ inline const std::vector<NamedTarget>& targets() {
                                              {"cycle_problem", cycle_problem},
                                              {"trace_csv", trace_csv},
                                              {"power_range", power_range},
-                                             {"topology_problem", topology_problem}};
+                                             {"topology_problem", topology_problem},
+                                             {"engine_csv", engine_csv}};
   return t;
 }
 
