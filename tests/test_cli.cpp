@@ -823,8 +823,11 @@ TEST_CASE("hmt simulate runs the shipped cycle problems: JSON totals with the co
       for (const auto& [k, v] : t["limited"].items())
         if (k != "lagging") limited = std::max(limited, v.get<double>());
       const double path = t["distance_m"].get<double>(), trace_path = t["trace_distance_m"].get<double>();
+      // (Where the machine is at a limit for longer — the buses at their pressure cut-off — the
+      // path it loses is bounded against the quasi-static run's, which catches up as fast as the
+      // machine can: the test of --method quasi_static.)
       if (limited < 0.05) CHECK(std::abs(path / trace_path - 1) <= 0.01);
-      else CHECK(std::abs(path / trace_path - 1) <= 0.05);
+      else CHECK(std::abs(path / trace_path - 1) <= 0.07);
       CHECK(t["rollback_m"].get<double>() <= 0.05);  // every shipped trace's brakes hold its machine
     }
     // Fuel: with a map, grams, litres per 100 km and a mean BSFC a diesel has; without, null
@@ -876,7 +879,7 @@ TEST_CASE("hmt simulate --strategy operating_line burns less than set_speed on e
     CHECK(b["bsfc_mean_g_kWh"].get<double>() < a["bsfc_mean_g_kWh"].get<double>());
     // Both follow the trace: the driver's aims hold on the operating line too.
     CHECK(b["speed_error_rms_following_kmh"].get<double>() <= 0.5);
-    CHECK(std::abs(b["distance_m"].get<double>() / b["trace_distance_m"].get<double>() - 1) <= 0.03);
+    CHECK(std::abs(b["distance_m"].get<double>() / b["trace_distance_m"].get<double>() - 1) <= 0.05);  // (the buses lose path at their pressure cut-off)
     CHECK(std::abs(b["energy_balance_error"].get<double>()) < 1e-4);
     const auto& line = j["operating_line"]["engine_control"]["operating_line"];
     REQUIRE(line["power_kW"].size() > 100);
@@ -1405,21 +1408,24 @@ TEST_CASE("hmt simulate --method quasi_static: the dynamic run's schema, the aud
       names.push_back(e.path().stem().string());
   std::sort(names.begin(), names.end());
   REQUIRE(names.size() >= 8);
-  // Where the quasi-static totals agree with the dynamic run within the issue's bounds (E_engine
-  // and fuel 3 %, the transmission's losses 5 %); the others differ where the dynamic machine
-  // lags its trace on the relief valve for long (docs/simulate.md lists them).
-  const std::vector<std::string> agree = {"sort1_bus", "sort2_bus", "sort3_bus", "tractor_field_pass"};
+  // The quasi-static totals agree with the dynamic run's within the issue's bounds on every
+  // shipped trace (E_engine and fuel 3 %, the transmission's losses 5 %), with both strategies
+  // where the machine has a fuel map.
   for (const std::string& name : names) {
     if (kSanitized && name != "sort1_bus" && name != "wheel_loader_short_loading") continue;
     INFO(name);
     std::map<std::string, nlohmann::json> j;
+    const bool map = read(fs::path(HMT_SOURCE_DIR) / "problems" / (name + ".toml")).find("\nfuel_map = ") != std::string::npos;
     for (const char* m : {"dynamic", "quasi_static"}) {
-      const fs::path out = temp_dir() / ("method_" + std::string(m));
-      const Run r = hmt("simulate " + std::string(HMT_SOURCE_DIR) + "/problems/" + name + ".toml --method " + m +
-                        " --format json --no-plot --quiet --out-dir " + out.string());
-      INFO(r.out);
-      REQUIRE(r.code == 0);
-      j[m] = nlohmann::json::parse(read(out / (name + ".json")));
+      for (const std::string strategy : {"set_speed", "operating_line"}) {
+        if (strategy == "operating_line" && (!map || kSanitized)) continue;
+        const fs::path out = temp_dir() / ("method_" + std::string(m) + "_" + strategy);
+        const Run r = hmt("simulate " + std::string(HMT_SOURCE_DIR) + "/problems/" + name + ".toml --method " + m +
+                          " --strategy " + strategy + " --format json --no-plot --quiet --out-dir " + out.string());
+        INFO(r.out);
+        REQUIRE(r.code == 0);
+        j[std::string(m) + (strategy == "set_speed" ? "" : "_" + strategy)] = nlohmann::json::parse(read(out / (name + ".json")));
+      }
     }
     const auto& d = j["dynamic"]["totals"];
     const auto& q = j["quasi_static"]["totals"];
@@ -1441,11 +1447,18 @@ TEST_CASE("hmt simulate --method quasi_static: the dynamic run's schema, the aud
     CHECK(q["distance_m"].get<double>() >= 0.95 * q["trace_distance_m"].get<double>());
     // The series has the dynamic run's columns.
     CHECK(j["quasi_static"]["series"]["columns"] == j["dynamic"]["series"]["columns"]);
-    if (std::find(agree.begin(), agree.end(), name) != agree.end()) {
-      const auto rel = [&](const char* k) { return std::abs(q[k].get<double>() / d[k].get<double>() - 1); };
+    for (const std::string strategy : {"", "_operating_line"}) {
+      if (!j.count("dynamic" + strategy)) continue;
+      INFO("strategy" << (strategy.empty() ? " set_speed" : strategy));
+      const auto& a = j["dynamic" + strategy]["totals"];
+      const auto& b = j["quasi_static" + strategy]["totals"];
+      const auto rel = [&](const char* k) { return std::abs(b[k].get<double>() / a[k].get<double>() - 1); };
       CHECK(rel("E_engine_J") <= 0.03);
       CHECK(rel("E_loss_transmission_J") <= 0.05);
-      if (d["fuel_g"].is_number()) CHECK(rel("fuel_g") <= 0.03);
+      if (a["fuel_g"].is_number()) CHECK(rel("fuel_g") <= 0.03);
+      // The quasi-static vehicle catches up as fast as the machine allows: the dynamic driver
+      // loses no more than 1.5 % of the path beyond what the machine's limits cost it.
+      CHECK(a["distance_m"].get<double>() >= (1 - 0.015) * b["distance_m"].get<double>());
     }
   }
   {

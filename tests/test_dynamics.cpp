@@ -51,7 +51,7 @@ TEST_CASE("Blocked output, lossless units: dΔp/dt = B·Q/V_0 (notes §2)", "[dy
     x[state::dp] = 50e5;
     x[state::eps_1] = 0.4;
     x[state::eps_2] = 1.0;
-    Commands<double> c{0.4, 1.0, 200.0, 0.0, 0.0, 0.0, 0.0, 0.0};
+    Commands<double> c{0.4, 1.0, 200.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
     pt.rates(x.data(), c, dx.data(), dq.data());
     const double Q = 0.4 * s.transmission.unit_1.displacement * 200.0;  // k_p = 1, unit 2 standing
     CHECK_THAT(dx[state::dp], WithinRel(s.transmission.fluid.bulk_modulus * Q / s.loop.line_volume, 1e-12));

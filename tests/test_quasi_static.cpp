@@ -92,14 +92,23 @@ TEST_CASE("Quasi-static: a trace beyond the machine is flagged, followed as far 
   p.cycle.t_end = 60.0;
   p.options.quasi_static_step = 0.5;
   p.options.output_interval = 0.5;
+  // The shipped bus's loop is limited by its pressure cut-off; without one, by its relief valves.
+  const bool cutoff = GENERATE(true, false);
+  INFO((cutoff ? "pressure cut-off" : "relief valves only"));
+  REQUIRE(p.spec.loop.has_cutoff());
+  if (!cutoff) p.spec.loop.cutoff_pressure = std::numeric_limits<double>::infinity();
+  const int cause = cutoff ? limit::pressure_cutoff : limit::relief_valve;
   const SimulationResult<double> r = simulate(p.spec, p.cycle, p.options);
   REQUIRE(r.ok());
   const CycleTotals<double>& T = r.totals;
   CHECK(T.lag_time > 0.0);
-  CHECK(T.limited_time[limit::relief_valve] > 0.0);
-  CHECK(T.limited_time[limit::relief_valve] <= T.lag_time + 1e-12);
-  // Never beyond the valve where it missed, and the path short of the trace's but caught up.
-  CHECK(T.dp_max <= p.spec.loop.relief_pressure * (1 + 1e-9));
+  CHECK(T.limited_time[cause] > 0.0);
+  CHECK(T.limited_time[cause] <= T.lag_time + 1e-12);
+  CHECK(T.limited_time[cutoff ? limit::relief_valve : limit::pressure_cutoff] == 0.0);
+  // Never beyond the limit where it missed, and the path short of the trace's but caught up.
+  CHECK(T.dp_max <= p.spec.loop.pressure_limit() * (1 + 1e-9));
+  // The relief valves open only without a cut-off.
+  CHECK((T.E[energy::relief_valve] > 0.0) == !cutoff);
   CHECK(T.E[energy::distance] < T.trace_distance);
   CHECK(T.E[energy::distance] > 0.85 * T.trace_distance);
   // It is back on the trace at the end (the last row's speed is the trace's).
@@ -118,4 +127,50 @@ TEST_CASE("Quasi-static: a trace beyond the machine is flagged, followed as far 
   io::CycleProblem s = io::load_cycle_problem((fs::path(HMT_SOURCE_DIR) / "problems" / "thesis_scenario_1.toml").string());
   s.options.method = SimulationOptions::Method::quasi_static;
   CHECK_THROWS_AS(simulate(s.spec, s.cycle, s.options), std::invalid_argument);
+}
+
+TEST_CASE("The pressure cut-off: the dynamic loop holds at it, the relief valves stay shut, the limit is reported", "[dynamics][quasi_static]") {
+  io::CycleProblem p = bus();
+  p.options.method = SimulationOptions::Method::dynamic;
+  p.options.output_interval = 0.1;
+  // 0 → 50 km/h in 3 s, beyond the machine's traction at its loop pressure limit; then held.
+  p.cycle.trace = trace({{0.0, 0.0}, {1.0, 0.0}, {4.0, 50.0}, {40.0, 50.0}});
+  p.cycle.t_end = 40.0;
+  const bool cutoff = GENERATE(true, false);
+  INFO((cutoff ? "pressure cut-off" : "relief valves only"));
+  REQUIRE(p.spec.loop.has_cutoff());
+  const double p_co = p.spec.loop.cutoff_pressure, p_c = p.spec.loop.relief_pressure;
+  if (!cutoff) p.spec.loop.cutoff_pressure = std::numeric_limits<double>::infinity();
+  const SimulationResult<double> r = simulate(p.spec, p.cycle, p.options);
+  REQUIRE(r.ok());
+  const CycleTotals<double>& T = r.totals;
+  CHECK(std::abs(T.residual) <= 1e-6 * T.E[energy::engine]);
+  CHECK(T.lag_time > 1.0);
+  if (cutoff) {
+    // Held within the cut-off's band; the valves take no more than the launch's pressure peak
+    // (the loop's pressure moves in milliseconds, the actuators in 50 ms), 10⁻⁴ of the work.
+    CHECK(T.dp_max <= 1.01 * p_c);
+    CHECK(T.dp_max >= p_co - p.spec.loop.band());
+    CHECK(T.E[energy::relief_valve] <= 1e-4 * T.E[energy::engine]);
+    CHECK(T.limited_time[limit::pressure_cutoff] > 0.9 * T.lag_time);
+    CHECK(T.limited_time[limit::relief_valve] <= 0.02 * T.lag_time);
+  } else {
+    // The settings' lead flows over the valves (the valve as a slipping clutch).
+    CHECK(T.dp_max > p_c);
+    CHECK(T.E[energy::relief_valve] > 0.01 * T.E[energy::engine]);
+    CHECK(T.limited_time[limit::relief_valve] > 0.5 * T.lag_time);
+    CHECK(T.limited_time[limit::pressure_cutoff] == 0.0);
+  }
+  // No overshoot once the machine rejoins the plateau: the driver's integral did not wind up
+  // while the cut-off held the loop.
+  const std::size_t nc = r.columns.size();
+  std::size_t c_v = 0, c_t = 0;
+  for (std::size_t j = 0; j < nc; ++j) {
+    if (r.columns[j].name == "v_kmh") c_v = j;
+    if (r.columns[j].name == "t_s") c_t = j;
+  }
+  double v_max = 0;
+  for (std::size_t i = 0; i + nc <= r.rows.size(); i += nc) v_max = std::max(v_max, r.rows[i + c_v]);
+  if (cutoff) CHECK(v_max <= 50.0 + 0.5);
+  CHECK(r.rows[r.rows.size() - nc + c_t] == Approx(40.0));
 }

@@ -98,6 +98,13 @@ void LoopDynamics::validate() const {
   require_nonnegative("hydraulics.relief_slope", relief_slope);
   if (std::isfinite(relief_pressure))
     require_option(relief_slope > 0.0, "hydraulics.relief_slope", relief_slope, "a relief valve needs a slope > 0");
+  require_option(cutoff_pressure > 0.0, "hydraulics.cutoff_pressure", cutoff_pressure, "must be > 0");
+  if (has_cutoff()) {
+    require_option(cutoff_pressure < relief_pressure, "hydraulics.cutoff_pressure", cutoff_pressure,
+                   "must be below the relief valves' setting");
+    require_option(std::isfinite(cutoff_band) && cutoff_band >= 0.0 && cutoff_band < cutoff_pressure, "hydraulics.cutoff_band",
+                   cutoff_band, "must be ≥ 0 and below the cut-off pressure");
+  }
 }
 
 void Actuator::validate(const char* which) const {
@@ -188,7 +195,7 @@ const char* energy_name(int k) {
 }
 
 const char* limit_name(int k) {
-  static const char* names[] = {"engine_full_load", "relief_valve", "settings_travel", "unit_overspeed"};
+  static const char* names[] = {"engine_full_load", "relief_valve", "settings_travel", "unit_overspeed", "pressure_cutoff"};
   static_assert(sizeof(names) / sizeof(names[0]) == kLimits);
   return k >= 0 && k < kLimits ? names[k] : "?";
 }

@@ -24,6 +24,7 @@ struct Interval {
   double w_o, dw_o;         // output speed and its rate
   double grade, load;
   double brake = 0;         // brake torque at the wheel [N·m] (≥ 0, against the motion)
+  bool held = false;        // the trace stands still over the interval: the brakes hold the vehicle
   double relief = 0;        // power over the relief valve [W] where the loop is at its setting
   double M_o = 0;           // the output torque the transmission must give
   // What the wheel side dissipates or works at this brake torque (for the totals).
@@ -50,10 +51,19 @@ SimulationResult<double> simulate_quasi_static(const PowertrainSpec<double>& spe
     const std::int64_t n = std::int64_t(std::ceil(cycle.t_end / o.quasi_static_step - 1e-9));
     for (std::int64_t k = 0; k <= n; ++k) grid.push_back(std::min(cycle.t_end, double(k) * o.quasi_static_step));
   } else {
+    // The trace's breakpoints, a sparse trace's long ramps cut into even parts of at most
+    // kMaxInterval (the losses are not linear in the speed along a ramp; a 1 Hz trace is kept).
+    constexpr double kMaxInterval = 1.0;  // [s]
     grid.push_back(0.0);
+    const auto to = [&](double x) {
+      const double t0 = grid.back();
+      const int parts = int(std::ceil((x - t0) / kMaxInterval - 1e-9));
+      for (int i = 1; i < parts; ++i) grid.push_back(t0 + (x - t0) * i / parts);
+      grid.push_back(x);
+    };
     for (double x : tr.speed.x)
-      if (x > grid.back() && x < cycle.t_end) grid.push_back(x);
-    if (cycle.t_end > grid.back()) grid.push_back(cycle.t_end);
+      if (x > grid.back() && x < cycle.t_end) to(x);
+    if (cycle.t_end > grid.back()) to(cycle.t_end);
   }
   const std::size_t n = grid.size() - 1;
   SimulationResult<double> res;
@@ -82,7 +92,12 @@ SimulationResult<double> simulate_quasi_static(const PowertrainSpec<double>& spe
       const auto wheel = pt.wheel_torques(x.v_r, w_w, 0.0);
       x.friction = wheel.friction;
       x.brake = B;
-      const double T_wheel = x.F_t * r_w + wheel.friction + B * veh.sign(x.v_r);
+      double T_wheel = x.F_t * r_w + wheel.friction + B * veh.sign(x.v_r);
+      if (x.held) {  // standing still, as the driver holds it: the brakes carry the grade (up to their maximum)
+        const double hold = std::clamp(T_wheel, -veh.brake_torque_max, veh.brake_torque_max);
+        x.brake = std::abs(hold);
+        T_wheel -= hold;
+      }
       x.T_d = T_wheel / i_fr + pt.m_od * x.dw_o;
       const double sigma = x.w_o / std::sqrt(x.w_o * x.w_o + w_fd * w_fd);
       const double k = x.T_d > 0.0 ? c_fd + d_fd * sigma : c_fd - d_fd * sigma;
@@ -111,6 +126,7 @@ SimulationResult<double> simulate_quasi_static(const PowertrainSpec<double>& spe
       x.work_grade = road.grade;
       x.work_draft = road.draft;
       x.work_load = road.load;
+      x.held = std::abs(v0) <= veh.still_speed && std::abs(v1) <= veh.still_speed;
       x.v_r = rim(x.v, x.F_t);
       x.w_o = x.v_r * i_fr / r_w;
       x.dw_o = x.a * i_fr / r_w;
@@ -141,59 +157,46 @@ SimulationResult<double> simulate_quasi_static(const PowertrainSpec<double>& spe
     std::vector<std::size_t> all(n);
     for (std::size_t k = 0; k < n; ++k) all[k] = k;
     solve(all);
-    const double p_relief_all = pt.loop.relief_pressure;
     const auto engine_torque = [&](const Interval& x, const OperatingPoint<double>& p) {
       return p.M_e + x.relief / x.w_e + eng.accessory_torque(x.w_e) * veh.sign(x.w_e * 0.01) + pt.m_ee * x.dw_e +
              pt.m_eo * x.dw_o;
     };
-    // Braking: where the engine would be driven back beyond its motoring torque, the brakes
-    // take the rest — a secant on the brake torque (T_e rises with it), three rounds.
-    {
-      std::vector<std::size_t> need;
-      std::vector<double> B0, T0, B1, T1;
-      for (std::size_t k = 0; k < n; ++k) {
-        const double floor = -eng.drag_torque(iv[k].w_e);
-        if (op[k].status == 0.0 && engine_torque(iv[k], op[k]) < floor && veh.brake_torque_max > 0.0 &&
-            std::abs(iv[k].v_r) > veh.still_speed)
-          need.push_back(k);
-      }
-      B0.assign(need.size(), 0.0);
-      T0.resize(need.size());
-      B1.resize(need.size());
-      for (std::size_t j = 0; j < need.size(); ++j) {
-        Interval& x = iv[need[j]];
-        T0[j] = engine_torque(x, op[need[j]]);
-        // First guess: the lossless ratio of the torque at the wheel to the engine's.
-        const double floor = -eng.drag_torque(x.w_e);
-        const double ratio = std::abs(x.w_o / i_fr) / std::max(std::abs(x.w_e), 1.0);
-        B1[j] = std::clamp((floor - T0[j]) / std::max(ratio, 1e-6), 0.0, veh.brake_torque_max);
-        wheel_side(x, B1[j]);
-      }
-      for (int round = 0; round < 3 && !need.empty(); ++round) {
-        solve(need);
-        T1.resize(need.size());
-        for (std::size_t j = 0; j < need.size(); ++j) {
-          Interval& x = iv[need[j]];
-          T1[j] = op[need[j]].status == 0.0 ? engine_torque(x, op[need[j]]) : T0[j];
-          const double floor = -eng.drag_torque(x.w_e);
-          const double slope = (T1[j] - T0[j]) / (B1[j] - B0[j]);
-          const double next = std::isfinite(slope) && slope > 0.0 ? B1[j] + (floor - T1[j]) / slope : B1[j];
-          B0[j] = B1[j];
-          T0[j] = T1[j];
-          B1[j] = std::clamp(next, 0.0, veh.brake_torque_max);
-          if (round < 2) wheel_side(x, B1[j]);
-        }
-      }
-    }
+    // Braking: where the engine would be driven back beyond its motoring torque, or the loop
+    // carry the braking beyond its pressure limit, the brakes take the rest — the least brake
+    // torque that brings both within (brake_excess ≤ 0, falling with it), by a secant.
+    const double p_limit = pt.loop.pressure_limit();
+    const auto brake_excess = [&](const Interval& x, const OperatingPoint<double>& p) {
+      const double floor = -eng.drag_torque(x.w_e);
+      const double e = (floor - engine_torque(x, p)) / std::max(eng.full_load_torque(x.w_e), 1.0);
+      const bool braking = x.T_d * veh.sign(x.v_r) < 0.0;
+      return braking ? std::max(e, std::abs(p.dp) / p_limit - 1.0) : e;
+    };
+    const auto brakeable = [&](const Interval& x, const OperatingPoint<double>& p) {
+      return p.status == 0.0 && veh.brake_torque_max > 0.0 && std::abs(x.v_r) > veh.still_speed && brake_excess(x, p) > 0.0;
+    };
+    // A first guess: the brake torque that would take the excess off the wheel, the engine's
+    // through the lossless ratio of wheel to engine speed, the pressure's in proportion.
+    const auto brake_guess = [&](const Interval& x, const OperatingPoint<double>& p) {
+      const double floor = -eng.drag_torque(x.w_e);
+      const double ratio = std::abs(x.w_o / i_fr) / std::max(std::abs(x.w_e), 1.0);
+      double B = std::max(floor - engine_torque(x, p), 0.0) / std::max(ratio, 1e-6);
+      if (std::abs(p.dp) > p_limit) B = std::max(B, std::abs(x.T_d) * i_fr * (1.0 - p_limit / std::abs(p.dp)));
+      return std::clamp(x.brake + B, 0.0, veh.brake_torque_max);
+    };
+    // One secant step from (B0, g0), (B1, g1) to the brake torque where the excess is 0.
+    const auto secant = [&](double B0, double g0, double B1, double g1) {
+      const double slope = (g1 - g0) / (B1 - B0);
+      return std::clamp(std::isfinite(slope) && slope < 0.0 ? B1 - g1 / slope : B1, 0.0, veh.brake_torque_max);
+    };
     // Trace misses, as the vehicle simulators count them: where an interval asks more than the
-    // machine gives (the engine beyond full load, the loop beyond its relief setting, no steady
+    // machine gives (the engine beyond full load, the loop beyond its pressure limit, no steady
     // point), the vehicle accelerates as far as it can (regula falsi on its end speed), and the
     // intervals after it start from the speed it reached, catching up as fast as the machine
     // allows; the rest of the trace, once rejoined, keeps the batch's solves. Scalar solves.
     // How far an interval is over the machine's limits (≤ 0 within them; 1 without a steady point).
     const auto excess = [&](const Interval& x, const OperatingPoint<double>& p) {
       if (!(p.status == 0.0 && std::isfinite(p.M_e))) return 1.0;
-      return std::max(engine_torque(x, p) / std::max(eng.full_load_torque(x.w_e), 1e-9) - 1.0, std::abs(p.dp) / p_relief_all - 1.0);
+      return std::max(engine_torque(x, p) / std::max(eng.full_load_torque(x.w_e), 1e-9) - 1.0, std::abs(p.dp) / p_limit - 1.0);
     };
     const auto over = [&](const Interval& x, const OperatingPoint<double>& p) { return excess(x, p) > 1e-9; };
     std::vector<char> missed(n, 0);
@@ -204,6 +207,66 @@ SimulationResult<double> simulate_quasi_static(const PowertrainSpec<double>& spe
       ++res.stats.rhs;
       return kern.inverse(x.w_e, x.w_o, Load::output_torque, x.M_o);
     };
+    // The driver's blending (work_cycle.hpp): while it brakes, the transmission's setting is
+    // its feed-forward (the lossless one at the trace's speed `preview` ahead) less k_p·b, kept
+    // between its floor (0.5 below the lossless one at the vehicle's speed) and its zero-drive
+    // setting (0.01 below); where the trace decelerates harder than the transmission at that
+    // setting brakes it, the brakes take the rest. The least brake torque that does so (M_o is
+    // linear in it).
+    const Driver& drv = cycle.driver;
+    const auto zero_drive_brake = [&](Interval& x) {
+      const double dir = x.v_r < 0.0 ? -1.0 : 1.0;
+      const auto lossless = [&](double v) {
+        const UnitSpeeds<double> u = unit_speeds(pt.circuit, x.w_e, v * i_fr / r_w);
+        return schedule_of_ratio(pt.D_2 * u.omega_2 / (pt.D_1 * u.omega_1));
+      };
+      const double s_l = lossless(x.v), s_ff = lossless(tr.speed(x.t + drv.preview));
+      const double B_was = x.brake;
+      double B = 0.0;
+      if (std::isfinite(s_l) && std::isfinite(s_ff) && x.T_d * dir < 0.0) {
+        const double s_b = std::clamp(std::min(dir * (s_ff - s_l) - drv.k_p * drv.brake_tolerance, -0.01), -0.5, -0.01);
+        const double s_0 = std::clamp(s_l + dir * s_b, drv.s_min, 2.0);
+        ++res.stats.rhs;
+        const OperatingPoint<double> z = kern.forward(x.w_e, schedule_eps_1(s_0), schedule_eps_2(s_0), Load::output_speed, x.w_o);
+        wheel_side(x, 0.0);
+        const double m0 = x.M_o;
+        wheel_side(x, 1e3);
+        const double slope = (x.M_o - m0) * 1e-3 * dir;
+        if (z.status == 0.0 && std::isfinite(z.M_o) && slope > 0.0 && (z.M_o - m0) * dir > 0.0)
+          B = std::min((z.M_o - m0) * dir / slope, veh.brake_torque_max);
+      }
+      wheel_side(x, B_was);
+      return B;
+    };
+    std::vector<double> B_min(n, 0.0);
+    constexpr int kBrakeRounds = 5;
+    {
+      std::vector<std::size_t> need;
+      for (std::size_t k = 0; k < n; ++k) {
+        if (!(op[k].status == 0.0 && veh.brake_torque_max > 0.0 && std::abs(iv[k].v_r) > veh.still_speed)) continue;
+        B_min[k] = zero_drive_brake(iv[k]);
+        if (B_min[k] > 0.0 || brakeable(iv[k], op[k])) need.push_back(k);
+      }
+      std::vector<double> B0(need.size(), 0.0), g0(need.size()), B1(need.size());
+      for (std::size_t j = 0; j < need.size(); ++j) {
+        Interval& x = iv[need[j]];
+        g0[j] = brake_excess(x, op[need[j]]);
+        B1[j] = std::max(brake_guess(x, op[need[j]]), B_min[need[j]]);
+        wheel_side(x, B1[j]);
+      }
+      for (int round = 0; round < kBrakeRounds && !need.empty(); ++round) {
+        solve(need);
+        for (std::size_t j = 0; j < need.size(); ++j) {
+          Interval& x = iv[need[j]];
+          const double g1 = op[need[j]].status == 0.0 ? brake_excess(x, op[need[j]]) : g0[j];
+          const double next = std::max(secant(B0[j], g0[j], B1[j], g1), B_min[need[j]]);
+          B0[j] = B1[j];
+          g0[j] = g1;
+          B1[j] = next;
+          if (round + 1 < kBrakeRounds) wheel_side(x, B1[j]);
+        }
+      }
+    }
     for (std::size_t k = 0; k < n; ++k) {
       const bool on_trace = v_end[k] == tr.speed(grid[k]);
       if (on_trace && !over(iv[k], op[k])) continue;
@@ -257,11 +320,12 @@ SimulationResult<double> simulate_quasi_static(const PowertrainSpec<double>& spe
       } else if (!on_trace) {
         missed[k] = 1;  // catching up
       }
-      // At the relief setting the driver still asks for the trace's speed: the settings it
+      // Without a cut-off, at the relief setting the driver still asks for the trace's speed: the settings it
       // commands (the lossless ones for the trace's speed `preview` ahead, as its feed-forward)
       // displace more than the motor takes at the speeds reached, and the excess flows over the
       // relief valve at its setting — power the engine gives (as far as it has it to spare).
-      if (missed[k] && p.status == 0.0 && std::abs(p.dp) >= 0.999 * p_relief_all) {
+      // (With a pressure cut-off the relief valves stay shut: the settings' lead is taken back.)
+      if (missed[k] && !pt.loop.has_cutoff() && p.status == 0.0 && std::abs(p.dp) >= 0.999 * p_limit) {
         const double w_o_c = tr.speed(x.t + cycle.driver.preview) * i_fr / r_w;
         const UnitSpeeds<double> u = unit_speeds(pt.circuit, x.w_e, w_o_c);
         const double s_c = schedule_of_ratio(pt.D_2 * u.omega_2 / (pt.D_1 * u.omega_1));
@@ -273,18 +337,17 @@ SimulationResult<double> simulate_quasi_static(const PowertrainSpec<double>& spe
         }
       }
       // Braking while catching up (a deceleration from where it reached): as above, scalar.
-      if (p.status == 0.0 && veh.brake_torque_max > 0.0 && std::abs(x.v_r) > veh.still_speed &&
-          engine_torque(x, p) < -eng.drag_torque(x.w_e)) {
-        double b0 = 0.0, e0 = engine_torque(x, p), b1 = std::min(veh.brake_torque_max, 1.0);
-        for (int it = 0; it < 4; ++it) {
+      const double b_min = p.status == 0.0 && veh.brake_torque_max > 0.0 && std::abs(x.v_r) > veh.still_speed ? zero_drive_brake(x) : 0.0;
+      if (b_min > 0.0 || brakeable(x, p)) {
+        double b0 = x.brake, g0 = brake_excess(x, p), b1 = std::max(brake_guess(x, p), b_min);
+        for (int it = 0; it < kBrakeRounds; ++it) {
           wheel_side(x, b1);
           p = solve_one(x);
           if (p.status != 0.0) break;
-          const double e1 = engine_torque(x, p), slope = (e1 - e0) / (b1 - b0);
+          const double g1 = brake_excess(x, p), next = std::max(secant(b0, g0, b1, g1), b_min);
           b0 = b1;
-          e0 = e1;
-          b1 = std::clamp(std::isfinite(slope) && slope > 0.0 ? b1 + (-eng.drag_torque(x.w_e) - e1) / slope : b1, 0.0,
-                          veh.brake_torque_max);
+          g0 = g1;
+          b1 = next;
         }
       }
       iv[k] = x;
@@ -314,7 +377,6 @@ SimulationResult<double> simulate_quasi_static(const PowertrainSpec<double>& spe
     double next_row = 0.0;
     std::array<double, kQuadratures> rate{};
     T.omega_e_min = iv.empty() ? 0.0 : iv[0].w_e;
-    const double p_relief = pt.loop.relief_pressure;
     for (std::size_t k = 0; k < n; ++k) {
       const Interval& x = iv[k];
       const OperatingPoint<double>& p = op[k];
@@ -324,10 +386,10 @@ SimulationResult<double> simulate_quasi_static(const PowertrainSpec<double>& spe
       // A limit holds where the interval asks beyond it or, where the vehicle missed the trace,
       // at it (within 0.1 %).
       const double at = missed[k] ? 0.999 : 1.0 + 1e-9;
-      bool cause[kLimits] = {false, false, !solved, false};
+      bool cause[kLimits] = {false, false, !solved, false, false};
       if (solved) {
         cause[limit::engine_full_load] = T_e > eng.full_load_torque(x.w_e) * at;
-        cause[limit::relief_valve] = std::abs(p.dp) > p_relief * at;
+        cause[pt.loop.has_cutoff() ? limit::pressure_cutoff : limit::relief_valve] = std::abs(p.dp) > p_limit * at;
         cause[limit::unit_overspeed] = std::abs(p.omega_1) > num::to_double(pt.max_speed_1) ||
                                        std::abs(p.omega_2) > num::to_double(pt.max_speed_2);
       }

@@ -249,6 +249,16 @@ void read_hydraulics(TableReader r, CycleProblem& p) {
   } else if (r.has("relief_slope_Lmin_per_bar")) {
     r.fail("relief_slope_Lmin_per_bar", "needs relief_bar (the cracking pressure)");
   }
+  if (auto co = r.optional_positive("pressure_cutoff_bar", 1e4)) {
+    l.cutoff_pressure = *co * units::bar;
+    if (!(l.cutoff_pressure < l.relief_pressure)) r.fail("pressure_cutoff_bar", "must be below relief_bar");
+    if (auto w = r.optional_positive("pressure_cutoff_band_bar", 1e4)) {
+      if (!(*w < *co)) r.fail("pressure_cutoff_band_bar", "must be below pressure_cutoff_bar");
+      l.cutoff_band = *w * units::bar;
+    }
+  } else if (r.has("pressure_cutoff_band_bar")) {
+    r.fail("pressure_cutoff_band_bar", "needs pressure_cutoff_bar");
+  }
   const auto actuator = [&](const char* tau_key, const char* rate_key, Actuator& a) {
     a.time_constant = nonnegative(r, tau_key, nonnegative(r, "actuator_time_s", 0.1));
     a.rate_limit = r.optional_positive(rate_key, 1e6).value_or(r.optional_positive("actuator_rate_per_s", 1e6).value_or(kInf));

@@ -6,6 +6,11 @@
 // assumption c). The stored energy is V_0·Δp²/(2B).
 // Relief valves, one each way with the same setting: Q_relief = G·(|Δp| − p_c)·sgn(Δp)
 // above the cracking pressure p_c, zero below (G the pressure–flow slope).
+// Pressure cut-off (the units' controller, with a trace's driver; simulation.hpp): as the loop
+// pressure rises through the band [p_co − w, p_co] the commanded settings are taken back to the
+// lossless ones at the units' speeds, so that the loop holds near p_co and the machine's
+// tractive limit is its torque there — the relief valves, above p_co, stay shut but against
+// pressure peaks, instead of carrying the settings' lead as flow (a slipping clutch).
 // Displacement actuators: first-order lags with a rate limit,
 //   dε/dt = clamp((ε_cmd − ε)/τ, −r, r);  τ = 0 sets ε = ε_cmd (an ideal actuator).
 #include <limits>
@@ -18,9 +23,21 @@ struct LoopDynamics {
   double line_volume;        // V_0 [m³]
   double relief_pressure = std::numeric_limits<double>::infinity();  // p_c [Pa]
   double relief_slope = 0;   // G [m³/(s·Pa)]
+  double cutoff_pressure = std::numeric_limits<double>::infinity();  // p_co [Pa]; ∞: none
+  double cutoff_band = 0;    // w [Pa] (0: 5 % of p_co)
   bool operator==(const LoopDynamics&) const = default;
   void validate() const;     // throws std::invalid_argument naming the field
 
+  bool has_cutoff() const { return cutoff_pressure < std::numeric_limits<double>::infinity(); }
+  double band() const { return cutoff_band > 0.0 ? cutoff_band : 0.05 * cutoff_pressure; }
+  // The pressure the machine's tractive limit is taken at: p_co, or the relief valves' p_c.
+  double pressure_limit() const { return has_cutoff() ? cutoff_pressure : relief_pressure; }
+  // The cut-off's fraction at Δp: 0 below the band, 1 at p_co and above.
+  template <class V> V cutoff(const V& dp) const {
+    if (!has_cutoff()) return num::constant<V>(0.0);
+    const double w = band();
+    return num::clamp(V(V(num::abs(dp) - (cutoff_pressure - w)) / w), num::constant<V>(0.0), num::constant<V>(1.0));
+  }
   template <class V> V relief_flow(const V& dp) const {
     if (!(relief_pressure < std::numeric_limits<double>::infinity())) return num::constant<V>(0.0);
     const V over = num::max(V(num::abs(dp) - relief_pressure), num::constant<V>(0.0));

@@ -99,6 +99,7 @@ template <class V> struct Commands {
   V brake;         // fraction of the brake torque, [0, 1]
   V driver_rate;   // dz_v/dt of the driver's integral (0 without a driver)
   V travel;        // how far the driver's setting is clipped at the end of its travel (0 without a driver)
+  V cutoff;        // the pressure cut-off's fraction on the driver's setting (0 without a driver or cut-off)
 };
 
 // Everything the powertrain shows at one instant, for the time series.

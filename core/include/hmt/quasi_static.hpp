@@ -3,7 +3,8 @@
 // to the engine on the trace's own time grid, as the vehicle simulators engineers screen
 // designs with do — with the whole transmission, not one efficiency.
 //
-// Per interval [t_k, t_k+1] of the grid (the trace's breakpoints, or a uniform `step`), at its
+// Per interval [t_k, t_k+1] of the grid (the trace's breakpoints, ramps longer than 1 s cut into
+// even parts; or a uniform `step`), at its
 // midpoint speeds and with the accelerations Δv/Δt, Δω_e/Δt (so that Σ power·Δt of every
 // inertia is exactly its change of kinetic energy, and the audit closes to the steady
 // solves' tolerance):
@@ -16,10 +17,13 @@
 //            the steady batch kernel (intervals kLanes at a time);
 //   engine   T_e = M_e + M_acc + M_ee·ω̇_e + M_eo·ω̇_o at the strategy's speed (the set speed,
 //            or the operating line's plan, engine_speed_plan.hpp), fuel from its map.
-// Braking: where the engine would be driven back beyond its motoring torque (fuel cut), the
-// service brakes take the rest (a secant on the brake torque, up to the brakes' maximum).
+// Braking, blended as the dynamic driver blends it (work_cycle.hpp): the transmission brakes
+// the vehicle no harder than at the driver's braking setting, nor the engine beyond its
+// motoring torque (fuel cut), nor the loop beyond its pressure limit; the service brakes take
+// the rest (a secant on the brake torque, up to the brakes' maximum). Standing still, the
+// brakes hold the vehicle.
 // An interval the machine cannot deliver — the engine beyond full load, the loop beyond its
-// relief setting, a unit above its rated speed, or no steady point (the settings out of their
+// pressure limit (its cut-off's, or the relief setting), a unit above its rated speed, or no steady point (the settings out of their
 // travel) — is flagged and counted in `limited` as the dynamic run counts its lag, never
 // dropped silently; one without a steady point adds no energies (the audit's residual then
 // shows what it lacked). The loop's stored energy is not modelled (Δp is steady).

@@ -51,9 +51,10 @@ const char* to_string(SimulationStatus s);
 // What keeps a machine from following its trace, at a step end where it lags the trace
 // (in the trace's direction) by more than kLagThreshold: the engine at full load (the
 // governor's raw output ≥ 1), the relief valve open, the driver's setting at the end of its
-// travel, a unit above its rated speed (max_speed_rpm, where the machine states one).
+// travel, a unit above its rated speed (max_speed_rpm, where the machine states one), the
+// loop in its pressure cut-off's band (hydraulic_loop.hpp).
 namespace limit {
-enum : int { engine_full_load, relief_valve, settings_travel, unit_overspeed, count };
+enum : int { engine_full_load, relief_valve, settings_travel, unit_overspeed, pressure_cutoff, count };
 }
 inline constexpr int kLimits = limit::count;
 inline constexpr double kLagThreshold = 0.5 / 3.6;  // [m/s]
@@ -122,6 +123,7 @@ template <class PT, class V> Commands<V> cycle_commands(const PT& pt, const Work
   m.grade = constant<V>(in.grade);
   m.driver_rate = constant<V>(0.0);
   m.travel = constant<V>(0.0);
+  m.cutoff = constant<V>(0.0);
   if (!c.trace) {
     m.eps_1 = constant<V>(in.eps_1);
     m.eps_2 = constant<V>(in.eps_2);
@@ -178,17 +180,30 @@ template <class PT, class V> Commands<V> cycle_commands(const PT& pt, const Work
   // the feed-forward of a decelerating trace cannot drive the engine past its motoring limit.
   const V s_floor = V(s_lossless - V((dir * 0.5) * fade));
   s_raw = V(s_raw + dir * num::max(V(dir * V(s_floor - s_raw)), zero));
+  // The pressure cut-off takes the setting's lead over the lossless one at the units' speeds
+  // back as the loop pressure rises through its band (hydraulic_loop.hpp) — the lead that
+  // would raise the pressure further (its flow mismatch Q_1 − Q_2 of the pressure's sign),
+  // not one that lowers it. (Both meet at the lossless setting: the command stays continuous.)
+  if (pt.loop.has_cutoff()) {
+    const UnitSpeeds<V> w = unit_speeds(pt.circuit, w_e, y[state::omega_o]);
+    const V s_units = schedule_of_ratio(V(V(pt.D_2 * w.omega_2) / V(pt.D_1 * w.omega_1)));
+    const V s_c = num::clamp(s_raw, constant<V>(-2.0), constant<V>(2.0));
+    const V mismatch = V(V(pt.D_1 * V(schedule_eps_1(s_c) * w.omega_1)) - V(pt.D_2 * V(schedule_eps_2(s_c) * w.omega_2)));
+    m.cutoff = num::select(num::ge(V(mismatch * y[state::dp]), zero), pt.loop.cutoff(y[state::dp]), zero);
+    s_raw = V(s_raw - m.cutoff * V(s_raw - s_units));
+  }
   const V s_cmd = num::clamp(s_raw, constant<V>(d.s_min), constant<V>(2.0));
   m.eps_1 = schedule_eps_1(s_cmd);
   m.eps_2 = schedule_eps_2(s_cmd);
   m.travel = V(s_raw - s_cmd);
   // Anti-windup: no growth while the engine is at full load or the loop at its relief
-  // setting (σ), back-calculation at the ends of the travel and of the brakes, none holding.
+  // setting or its cut-off (σ), back-calculation at the ends of the travel and of the brakes, none holding.
   const V u_raw = pt.engine.governor_raw(w_e, m.omega_set, y[state::governor]);
   V sigma = num::clamp(V(V(u_raw - 1.0) / 0.05), zero, one);
   const double p_c = pt.loop.relief_pressure;
   if (p_c < kInfinity)
     sigma = num::max(sigma, num::clamp(V(V(num::abs(y[state::dp]) - p_c) / (0.02 * p_c)), zero, one));
+  sigma = num::max(sigma, num::min(V(10.0 * m.cutoff), one));  // stopped a tenth into the cut-off's band
   V rate = V(d.k_i * V(V(e_t - sigma * num::max(e_t, zero)) * V(one - hold)));
   rate = V(rate + V(dir * V(s_cmd - s_raw)) / d.t_antiwindup);
   if (d.k_brake > 0.0) rate = V(rate + (d.k_p / (d.k_brake * d.t_antiwindup)) * num::max(V(brake_raw - one), zero));
@@ -425,7 +440,8 @@ std::array<SimulationResult<lane_scalar_t<V>>, detail::lanes_of<V>> simulate_lan
             num::to_double(u_raw, k) >= 1.0, num::to_double(relief, k) != 0.0,
             num::to_double(c.travel, k) * dir > 0.0,
             std::abs(num::to_double(w.omega_1, k)) > num::to_double(pt.max_speed_1, k) ||
-                std::abs(num::to_double(w.omega_2, k)) > num::to_double(pt.max_speed_2, k)};
+                std::abs(num::to_double(w.omega_2, k)) > num::to_double(pt.max_speed_2, k),
+            num::to_double(c.cutoff, k) > 0.0};
         if (std::none_of(std::begin(cause), std::end(cause), [](bool b) { return b; })) {
           T.free_time += dt;
           T.free_error_sq += (v - v_ref) * (v - v_ref) * dt;

@@ -25,13 +25,15 @@
 // vehicle's speed, rises to it as the engine reaches its motoring limit, so that neither the
 // demand nor the feed-forward of a decelerating trace drives the engine past it; g, from 0 to 1 as the
 // actual settings come within 0.05 of s_0, holds the brakes back until the actuators are there.
+// With a pressure cut-off (hydraulic_loop.hpp) the lead of s over the lossless setting at the
+// units' speeds that would raise |Δp| further is then taken back through the cut-off's band.
 // So the brakes never work against the drive. ε_1, ε_2 follow s by the control law of the
 // steady inverse solve (ε_1 = clamp(s, −1, 1), ε_2 = 1 − max(|s| − 1, 0); steady_state.hpp).
 // Integral (in the direction of travel, so that the leakage it has learnt to make up carries
 // over a reversal), with anti-windup:
 //   dz_v/dt = k_i·(e − σ·max(e, 0))·(1 − h) + dir·(s − s_raw)/τ_aw + k_p·max(brake_raw − 1, 0)/(k_b·τ_aw)
 // It stops growing while the machine cannot give more (σ → 1 as the engine's governor reaches
-// full load or the loop pressure its relief setting), while the transmission is at the end of
+// full load or the loop pressure its relief setting or a tenth into its cut-off's band), while the transmission is at the end of
 // its travel or the brakes at full application (back-calculation), and while the driver holds.
 // Hold h: where the trace, now and previewed, and the vehicle are slower than v_hold, the
 // brakes hold, h = clamp(1 − |v|/v_hold, 0, 1)·clamp(1 − max(|v_ref|, |v_ff|)/v_hold, 0, 1)
