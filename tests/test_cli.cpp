@@ -695,6 +695,56 @@ TEST_CASE("No JSON output holds a NaN or infinite token, and every null comes wi
   for (const auto& t : texts) CHECK_FALSE(has_non_finite_token(t));
 }
 
+TEST_CASE("No text report nor CSV or JSON file of the shipped problems holds a non-finite number", "[cli][errors]") {
+  // Every command on shipped problems of its kind, its text report and every file it writes:
+  // where there is no number a report prints "-", a CSV leaves the cell empty, JSON has null.
+  struct Case {
+    const char* command;
+    const char* problem;
+    const char* options;
+  };
+  const Case cases[] = {
+      {"steady", "thesis_input_coupled", ""},
+      {"steady", "thesis_output_coupled", ""},
+      {"steady", "output_coupled_speed_sweep", ""},
+      {"steady", "tractor_four_range_topology", ""},
+      {"steady", "mathworks_cvt_4range_topology", ""},
+      {"ranges", "tractor_two_range_topology", ""},
+      {"ranges", "compound_two_range_topology", ""},
+      {"ranges", "wheel_loader_four_range_topology", ""},
+      {"study power-range", "thesis_power_range", ""},
+      {"study working-cycle", "thesis_working_cycle", ""},
+      {"simulate", "thesis_scenario_1", ""},
+      {"simulate", "thesis_scenario_2", ""},
+      {"simulate", "sort1_bus", ""},
+      {"simulate", "sort1_bus", "--method quasi_static --strategy operating_line"},
+      {"simulate", "wheel_loader_short_loading", "--method quasi_static"},
+      {"sweep", "thesis_output_coupled_design", "--points 16 --threads 1"},
+  };
+  for (const Case& c : cases) {
+    INFO(c.command << " " << c.problem << " " << c.options);
+    for (const std::string format : {"", "json"}) {
+      const fs::path out = temp_dir() / ("finite_" + std::string(c.problem) + "_" + format);
+      fs::remove_all(out);
+      const Run r = hmt(std::string(c.command) + " " + HMT_SOURCE_DIR + "/problems/" + c.problem + ".toml " + c.options +
+                        (format.empty() ? "" : " --format " + format) + (std::string(c.command).rfind("study", 0) == 0 ? "" : " --no-plot") +
+                        " --out-dir " + out.string());
+      INFO(r.out.substr(0, 2000));
+      REQUIRE(r.code == 0);
+      CHECK_FALSE(has_non_finite_token(r.out));
+      int files = 0;
+      for (const auto& e : fs::directory_iterator(out)) {
+        const std::string ext = e.path().extension().string();
+        if (ext != ".csv" && ext != ".json" && ext != ".txt") continue;
+        INFO(e.path().filename().string());
+        CHECK_FALSE(has_non_finite_token(read(e.path())));
+        ++files;
+      }
+      CHECK(files > 0);
+    }
+  }
+}
+
 TEST_CASE("The same input and thread count give byte-identical CSV and JSON", "[cli][determinism]") {
   const std::string problem = std::string(HMT_SOURCE_DIR) + "/problems/output_coupled_speed_sweep.toml";
   std::string csv[2], json[2], opt[2], fit[2];

@@ -125,12 +125,12 @@ void read_engine(TableReader e, CycleProblem& p) {
     d.drag = PiecewiseLinear{{0.0}, {nonnegative(e, "motoring_Nm", 0.0)}};
   }
   d.inertia = e.optional_positive("inertia_kgm2", 1e6).value_or(1.0);
-  if (auto a = e.optional_number("accessory_Nm")) d.accessory_0 = *a;
-  if (auto a = e.optional_number("accessory_Nm_per_rad_s")) d.accessory_1 = *a;
+  d.accessory_0 = within(e, "accessory_Nm", d.accessory_0, 0.0, 1e5);  // a load on the engine (≥ 0)
+  d.accessory_1 = within(e, "accessory_Nm_per_rad_s", d.accessory_1, 0.0, 1e3);
   const std::string gov = e.choice("governor", {"pi", "droop"}, "pi");
   d.governor.kind = gov == "pi" ? GovernorKind::pi : GovernorKind::droop;
   if (d.governor.kind == GovernorKind::droop) {
-    d.governor.droop = e.optional_positive("droop").value_or(0.05);
+    d.governor.droop = e.optional_positive("droop", 1.0).value_or(0.05);
     if (d.governor.droop >= 1.0) e.fail("droop", "must be below 1 (a fraction of the set speed)");
     for (const char* k : {"governor_kp_per_rpm", "governor_ki_per_rev"})
       if (e.has(k)) e.fail(k, "a PI gain, but governor = \"droop\"");
@@ -188,10 +188,7 @@ void read_engine(TableReader e, CycleProblem& p) {
 }
 
 void read_inertia(TableReader r, Inertias& in, double& engine, double& wheels) {
-  if (auto v = r.optional_number("engine_kgm2")) {
-    if (*v <= 0) r.fail("engine_kgm2", "must be positive");
-    engine = *v;
-  }
+  if (auto v = r.optional_positive("engine_kgm2", 1e6)) engine = *v;
   in.unit_1 = nonnegative(r, "pump_kgm2", 0.0);
   in.unit_2 = nonnegative(r, "motor_kgm2", 0.0);
   in.output = nonnegative(r, "output_kgm2", 0.0);
@@ -282,7 +279,7 @@ void read_simulation(TableReader r, CycleProblem& p, bool has_trace) {
   IntegratorOptions& i = p.options.integrator;
   // The quasi-static grid: step_s where given, else the trace's own.
   if (method == "quasi_static" && r.has("step_s")) p.options.quasi_static_step = r.positive("step_s", 1.0);
-  i.step = r.optional_positive("step_s").value_or(0.02);
+  i.step = r.optional_positive("step_s", 1e6).value_or(0.02);
   if (i.step > 1.0) r.fail("step_s", "must be at most 1 s (the loop pressure moves in milliseconds)");
   p.options.output_interval = nonnegative(r, "output_interval_s", std::max(0.1, i.step));
   if (p.options.output_interval > 0) {
@@ -290,7 +287,7 @@ void read_simulation(TableReader r, CycleProblem& p, bool has_trace) {
     if (k < 1.0 - 1e-9 || std::abs(k - std::round(k)) > 1e-6 * k)
       r.fail("output_interval_s", fmt::format("must be a whole number of steps (step_s = {})", i.step));
   }
-  if (auto tol = r.optional_positive("newton_tolerance")) {
+  if (auto tol = r.optional_positive("newton_tolerance", 1.0)) {
     if (*tol > 1e-3) r.fail("newton_tolerance", "must be at most 0.001");
     i.newton_tolerance = *tol;
   }

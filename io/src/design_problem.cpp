@@ -57,9 +57,9 @@ void read_planetary(TableReader t, design::DesignSpace& s) {
   p.unit = member(t, "unit", "sun");
   if (p.engine == p.output || p.engine == p.unit || p.output == p.unit)
     t.fail("unit", "engine, output and unit must be three different members (sun, ring, carrier)");
-  p.a = t.optional_positive("engine_ratio").value_or(1.0);
-  p.b = t.optional_positive("output_ratio").value_or(1.0);
-  p.c = t.optional_positive("unit_ratio").value_or(1.0);
+  p.a = t.optional_positive("engine_ratio", 1e3).value_or(1.0);
+  p.b = t.optional_positive("output_ratio", 1e3).value_or(1.0);
+  p.c = t.optional_positive("unit_ratio", 1e3).value_or(1.0);
   const long long planets = t.integer("planets", 3);
   if (planets < 2 || planets > 8) t.fail("planets", "must be 2 to 8");
   p.planets = int(planets);
@@ -104,14 +104,14 @@ void read_design_table(TableReader d, design::DesignSpace& s) {
     if (!d.has(v.name)) continue;
     if (!d.is_table(v.name)) {
       // A number: fixed at that value.
-      v.base = v.lower = v.upper = v.start = d.positive(v.name);
+      v.base = v.lower = v.upper = v.start = d.positive(v.name, 1e6);
       continue;
     }
     TableReader t = d.table(v.name);
-    v.lower = t.positive("min");
-    v.upper = t.positive("max");
+    v.lower = t.positive("min", 1e6);
+    v.upper = t.positive("max", 1e6);
     if (!(v.upper > v.lower)) t.fail("max", fmt::format("must be above min = {:g}", v.lower));
-    v.start = t.optional_positive("start").value_or(std::clamp(v.base, v.lower, v.upper));
+    v.start = t.optional_positive("start", 1e6).value_or(std::clamp(v.base, v.lower, v.upper));
     if (v.start < v.lower || v.start > v.upper) t.fail("start", fmt::format("outside [{:g}, {:g}]", v.lower, v.upper));
     t.done();
     v.free = true;
@@ -141,9 +141,9 @@ double newtons(TableReader& t, const std::string& key, bool positive = false) {
 DutyPoint read_point(TableReader t, double default_omega_e, bool weighted) {
   DutyPoint p;
   p.label = t.optional_string("label").value_or("");
-  p.v = t.positive("v_kmh") * units::kmh;
+  p.v = t.positive("v_kmh", 1e3) * units::kmh;
   p.F = newtons(t, "F_kN");
-  p.omega_e = t.optional_positive("engine_rpm").value_or(default_omega_e / units::rpm) * units::rpm;
+  p.omega_e = t.optional_positive("engine_rpm", 1e5).value_or(default_omega_e / units::rpm) * units::rpm;
   p.weight = weighted ? t.number("weight") : 0.0;
   if (p.weight < 0) t.fail("weight", "must not be negative");
   // Weights are relative; past this, weight × loss power would overflow to an infinite objective.
@@ -272,7 +272,7 @@ void parse_layout_design(TableReader& top, DesignFile& f, const std::string& pat
   L.require_assembly = d.boolean("require_assembly", true);
   if (!L.require_assembly && L.objective != design::LayoutObjective::shift_targets)
     d.fail("require_assembly", "only shift targets are kinematic enough to skip assembly; duty_loss solves the layout");
-  if (auto v = d.optional_positive("top_speed_kmh")) L.top_speed = *v * units::kmh;
+  if (auto v = d.optional_positive("top_speed_kmh", 1e3)) L.top_speed = *v * units::kmh;
   const std::string rc = d.choice("range_choice", {"schedule", "best_efficiency"}, "best_efficiency");
   L.range_choice = rc == "schedule" ? RangeChoice::schedule : RangeChoice::best_efficiency;
   d.done();
@@ -292,13 +292,13 @@ void parse_layout_design(TableReader& top, DesignFile& f, const std::string& pat
     L.speed_law = design::SpeedLaw::catalogue;  // as today's duty designs
     if (top.has("requirements")) {
       TableReader r = top.table("requirements");
-      if (auto v = r.optional_positive("dp_max_bar")) L.dp_max = *v * units::bar;
+      if (auto v = r.optional_positive("dp_max_bar", 1e4)) L.dp_max = *v * units::bar;
       const std::string law = r.choice("unit_speed_law", {"catalogue", "none"}, "catalogue");
       L.speed_law = law == "catalogue" ? design::SpeedLaw::catalogue : design::SpeedLaw::none;
       if (r.has("max_force_kN") || r.has("max_force_speed_kmh"))
-        L.requirements.push_back({"max force", r.positive("max_force_speed_kmh") * units::kmh, newtons(r, "max_force_kN", true), L.omega_e, 0});
+        L.requirements.push_back({"max force", r.positive("max_force_speed_kmh", 1e3) * units::kmh, newtons(r, "max_force_kN", true), L.omega_e, 0});
       if (r.has("top_speed_kmh") || r.has("top_speed_force_kN"))
-        L.requirements.push_back({"top speed", r.positive("top_speed_kmh") * units::kmh, newtons(r, "top_speed_force_kN"), L.omega_e, 0});
+        L.requirements.push_back({"top speed", r.positive("top_speed_kmh", 1e3) * units::kmh, newtons(r, "top_speed_force_kN"), L.omega_e, 0});
       r.done();
     }
     if (!std::isfinite(L.dp_max)) top.fail("requirements", fmt::format("{} needs dp_max_bar ([requirements] or [limits])", obj));
@@ -443,7 +443,7 @@ DesignFile parse_design_problem(const std::string& text, const std::string& path
     p.cycle = c;
   } else {
     TableReader t = top.table("duty");
-    const double w = t.optional_positive("engine_rpm").value_or(omega_e / units::rpm) * units::rpm;
+    const double w = t.optional_positive("engine_rpm", 1e5).value_or(omega_e / units::rpm) * units::rpm;
     omega_e = w;
     if (t.has("file") == t.has("points")) t.fail_table("give the duty as points = [...] or file = \"...\"");
     if (t.has("file")) {
@@ -472,8 +472,8 @@ DesignFile parse_design_problem(const std::string& text, const std::string& path
         if (q.has(k))
           q.fail(k, "a duty requirement: a cycle design has speed_error_rms_kmh, speed_error_max_kmh, dp_max_bar, "
                     "unit_speed_law, no_relief, max_size_cm3");
-    if (auto v = q.optional_positive("dp_max_bar")) r.dp_max = *v * units::bar;
-    if (auto v = q.optional_positive("engine_power_kW")) r.engine_power = *v * units::kW;
+    if (auto v = q.optional_positive("dp_max_bar", 1e4)) r.dp_max = *v * units::bar;
+    if (auto v = q.optional_positive("engine_power_kW", 1e5)) r.engine_power = *v * units::kW;
     const std::string law = q.choice("unit_speed_law", {"catalogue", "similarity", "none"}, "catalogue");
     r.speed_law = law == "catalogue" ? design::SpeedLaw::catalogue : law == "similarity" ? design::SpeedLaw::similarity : design::SpeedLaw::none;
     if (r.speed_law == design::SpeedLaw::similarity) {
@@ -487,17 +487,17 @@ DesignFile parse_design_problem(const std::string& text, const std::string& path
       r.motor_base_cm3 = u2.displacement / units::cm3_per_rev;
     }
     if (q.has("top_speed_kmh") || q.has("top_speed_force_kN"))
-      r.points.push_back({"top speed", q.positive("top_speed_kmh") * units::kmh, newtons(q, "top_speed_force_kN"), omega_e, 0});
+      r.points.push_back({"top speed", q.positive("top_speed_kmh", 1e3) * units::kmh, newtons(q, "top_speed_force_kN"), omega_e, 0});
     if (q.has("max_force_kN") || q.has("max_force_speed_kmh"))
-      r.points.push_back({"max force", q.positive("max_force_speed_kmh") * units::kmh, newtons(q, "max_force_kN", true), omega_e, 0});
-    if (auto v = q.optional_positive("lockup_kmh_min")) r.lockup_low = *v * units::kmh;
-    if (auto v = q.optional_positive("lockup_kmh_max")) r.lockup_high = *v * units::kmh;
+      r.points.push_back({"max force", q.positive("max_force_speed_kmh", 1e3) * units::kmh, newtons(q, "max_force_kN", true), omega_e, 0});
+    if (auto v = q.optional_positive("lockup_kmh_min", 1e3)) r.lockup_low = *v * units::kmh;
+    if (auto v = q.optional_positive("lockup_kmh_max", 1e3)) r.lockup_high = *v * units::kmh;
     if (r.lockup_low && r.lockup_high && !(*r.lockup_high > *r.lockup_low))
       q.fail("lockup_kmh_max", "must be above lockup_kmh_min");
-    if (auto v = q.optional_positive("max_size_cm3")) r.max_size_cm3 = *v;
+    if (auto v = q.optional_positive("max_size_cm3", 1e6)) r.max_size_cm3 = *v;
     if (cycle) {
-      if (auto v = q.optional_positive("speed_error_rms_kmh")) p.cycle->speed_error_rms = *v * units::kmh;
-      if (auto v = q.optional_positive("speed_error_max_kmh")) p.cycle->speed_error_max = *v * units::kmh;
+      if (auto v = q.optional_positive("speed_error_rms_kmh", 1e3)) p.cycle->speed_error_rms = *v * units::kmh;
+      if (auto v = q.optional_positive("speed_error_max_kmh", 1e3)) p.cycle->speed_error_max = *v * units::kmh;
       p.cycle->no_relief = q.boolean("no_relief", false);
       if ((p.cycle->speed_error_rms || p.cycle->speed_error_max) && !p.cycle->cycle.trace)
         q.fail(p.cycle->speed_error_rms ? "speed_error_rms_kmh" : "speed_error_max_kmh", "needs a trace in [cycle]");
@@ -518,7 +518,7 @@ DesignFile parse_design_problem(const std::string& text, const std::string& path
     } else {
     const std::string m = o.choice("minimise", {"loss", "size", "weighted"}, "loss");
     p.objective = m == "loss" ? design::Objective::loss : m == "size" ? design::Objective::size : design::Objective::weighted;
-    if (p.objective == design::Objective::weighted) p.size_weight = o.positive("size_weight_kW_per_cm3");
+    if (p.objective == design::Objective::weighted) p.size_weight = o.positive("size_weight_kW_per_cm3", 1e6);
     }
     o.done();
   }

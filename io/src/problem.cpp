@@ -45,7 +45,7 @@ double nonnegative(TableReader& r, const std::string& key) {
 LossModel<double> read_loss(TableReader r, double D) {
   const std::string model = r.choice(
       "model", {"lossless", "constant", "pourmovahed", "wilson", "schloesser", "mccandlish_dorey", "polynomial"});
-  const std::optional<double> ref_cm3 = r.optional_positive("reference_displacement_cm3");
+  const std::optional<double> ref_cm3 = r.optional_positive("reference_displacement_cm3", 1e5);
   const std::optional<double> gap = r.optional_number("gap_exponent");
   if (gap && !ref_cm3) r.fail("gap_exponent", "needs reference_displacement_cm3 (the size the model was fitted at)");
   if (gap && (*gap < 0.0 || *gap > 1.5)) r.fail("gap_exponent", "must be in [0, 1.5] (clearances ∝ λ^g)");
