@@ -254,17 +254,23 @@ SimulationResult<double> simulate_quasi_static(const PowertrainSpec<double>& spe
         B1[j] = std::max(brake_guess(x, op[need[j]]), B_min[need[j]]);
         wheel_side(x, B1[j]);
       }
+      // (An interval leaves the rounds once its brake torque stands: at its zero-drive bound
+      // with the excess within, or converged.)
       for (int round = 0; round < kBrakeRounds && !need.empty(); ++round) {
         solve(need);
+        std::size_t kept = 0;
         for (std::size_t j = 0; j < need.size(); ++j) {
           Interval& x = iv[need[j]];
           const double g1 = op[need[j]].status == 0.0 ? brake_excess(x, op[need[j]]) : g0[j];
           const double next = std::max(secant(B0[j], g0[j], B1[j], g1), B_min[need[j]]);
-          B0[j] = B1[j];
-          g0[j] = g1;
-          B1[j] = next;
-          if (round + 1 < kBrakeRounds) wheel_side(x, B1[j]);
+          if (std::abs(next - B1[j]) <= 1e-12 * std::max(1.0, B1[j]) || round + 1 == kBrakeRounds) continue;
+          B0[kept] = B1[j];
+          g0[kept] = g1;
+          B1[kept] = next;
+          need[kept++] = need[j];
+          wheel_side(x, next);
         }
+        need.resize(kept);
       }
     }
     for (std::size_t k = 0; k < n; ++k) {
@@ -345,6 +351,7 @@ SimulationResult<double> simulate_quasi_static(const PowertrainSpec<double>& spe
           p = solve_one(x);
           if (p.status != 0.0) break;
           const double g1 = brake_excess(x, p), next = std::max(secant(b0, g0, b1, g1), b_min);
+          if (std::abs(next - b1) <= 1e-12 * std::max(1.0, b1)) break;
           b0 = b1;
           g0 = g1;
           b1 = next;
