@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iomanip>
 #include <map>
 #include <regex>
 #include <sstream>
@@ -1174,6 +1175,40 @@ TEST_CASE("hmt steady on a [topology]: ranges by schedule and by best efficiency
   const Run m = hmt("steady " + write("topo_mode.toml", sched).string() + " --out-dir " + out.string());
   CHECK(m.code == 2);
   CHECK(m.out.find("mode") != std::string::npos);
+}
+
+TEST_CASE("hmt optimise never reports a worse design than its feasible start with either solver", "[cli][topology][design]") {
+  // The two-range tractor from NLopt's optimum: on its kinks (the range chosen by best
+  // efficiency, ε_2 at its bound) Ipopt alone moved uphill from there to a worse design and
+  // called it a success.
+  const fs::path out = temp_dir() / "incumbent";
+  const std::string dir = std::string(HMT_SOURCE_DIR) + "/problems/";
+  const Run first = hmt("optimise " + dir + "tractor_two_range_design.toml --solver nlopt --format json --no-plot --quiet --out-dir " + out.string());
+  REQUIRE(first.code == 0);
+  const nlohmann::json a = nlohmann::json::parse(read(out / "tractor_two_range_design_optimum.json"));
+  REQUIRE(a["status"] == "success");
+  // The same file, started at that optimum.
+  std::string text = read(fs::path(dir) / "tractor_two_range_design.toml");
+  for (const auto& [name, value] : a["design"].items()) {
+    const std::string key = "{ name = \"" + name + "\",";
+    const std::size_t at = text.find(key);
+    REQUIRE(at != std::string::npos);
+    const std::size_t close = text.find(" }", at);
+    std::ostringstream start;
+    start << std::setprecision(17) << ", start = " << value.get<double>();
+    text.insert(close, start.str());
+  }
+  const fs::path f = write("tractor_two_range_from_optimum.toml", text);
+  for (const char* solver : {"ipopt", "nlopt"}) {
+    INFO(solver);
+    const Run r = hmt("optimise " + f.string() + " --solver " + solver + " --format json --no-plot --quiet --out-dir " + out.string());
+    INFO(r.out.substr(0, 2000));
+    REQUIRE(r.code == 0);
+    const nlohmann::json j = nlohmann::json::parse(read(out / "tractor_two_range_from_optimum_optimum.json"));
+    CHECK(j["start_objective"].get<double>() == Approx(a["objective"].get<double>()).epsilon(1e-9));
+    CHECK(j["objective"].get<double>() <= j["start_objective"].get<double>() * (1 + 1e-9));
+    CHECK(j["status"] == "success");
+  }
 }
 
 TEST_CASE("hmt optimise on layouts: shift targets with tooth counts, and the two-range tractor that meets 55 kN and 50 km/h", "[cli][topology][design]") {

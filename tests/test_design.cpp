@@ -404,8 +404,14 @@ TEST_CASE("Every start keeps its status, message and the backend's own status", 
     for (const StartResult& s : r.starts) {
       REQUIRE_FALSE(s.backend.empty());
       if (std::string(solver) == "ipopt") {
-        CHECK(s.backend.front().solver == "ipopt");
-        if (s.status == RunStatus::success && s.message == "Solve_Succeeded") CHECK(s.backend.front().code == 0);
+        // The first start's global phase (DIRECT-L), then Ipopt; the other starts Ipopt alone.
+        const std::size_t first = s.start == 0 ? 1 : 0;
+        if (s.start == 0) CHECK(s.backend.front().solver == "nlopt:GN_DIRECT_L");
+        REQUIRE(s.backend.size() > first);
+        CHECK(s.backend[first].solver.rfind("ipopt", 0) == 0);
+        // A start that says Ipopt succeeded has the backend's own code 0 for that call.
+        if (s.status == RunStatus::success && s.message.find("Solve_Succeeded") != std::string::npos)
+          CHECK(std::any_of(s.backend.begin(), s.backend.end(), [](const BackendStatus& b) { return b.solver.rfind("ipopt", 0) == 0 && b.code == 0; }));
       } else {
         CHECK(s.backend.front().solver == "nlopt:LD_SLSQP");
         CHECK(s.backend.front().name.rfind("NLOPT_", 0) == 0);

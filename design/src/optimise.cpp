@@ -812,10 +812,13 @@ RunResult optimise(const Evaluator& ev, const FreeVariables& space, const Solver
   std::vector<StartOutcome> outcomes;
   double f_scale = 1.0;
   int e0_evaluations = 0;
+  // The start design, if feasible: the run never reports a worse point (the incumbent below).
+  double start_f = std::numeric_limits<double>::infinity();
   try {
     const Evaluation e0 = f.eval(starts[0].data(), false);
     f_scale = e0.solved ? std::abs(e0.objective) : 1.0;
     e0_evaluations = f.evaluations;
+    if (e0.feasible()) start_f = e0.objective;
   } catch (const Stop&) {
   }
   int calls_before = e0_evaluations;
@@ -837,12 +840,26 @@ RunResult optimise(const Evaluator& ev, const FreeVariables& space, const Solver
         spec.progress(fmt::format("start {}/{}", k + 1, starts.size()));
       const std::vector<double> z0 = k == 0 ? starts[k] : solvable_start(f, starts[0], starts[k]);
       if (kind == SolverKind::ipopt) {
-        a = run_ipopt(f, z0, spec);
+        // As the NLopt strategy: the first start begins with a global search (DIRECT-L, which
+        // ignores the start), and Ipopt starts from the best feasible point it saw — a local
+        // method from one start stops in whichever basin holds it (the two-range tractor's
+        // 14.9 kW against 6.96).
+        std::vector<double> from = z0;
+        std::string global_message;
+        std::vector<BackendStatus> global_backend;
+        if (k == 0) {
+          const Attempt g = run_nlopt_one(f, "GN_DIRECT_L", starts[k], spec, f_scale, 300 * space.n_free());
+          if (!f.best_z.empty()) from = f.best_z;
+          for (double& zi : from) zi = std::clamp(zi, 0.0, 1.0);
+          global_message = g.message + "; ";
+          global_backend = g.backend;
+        }
+        a = run_ipopt(f, from, spec);
         if (!a.converged && !f.stopped() && a.second_order) {
           // Far from an optimum the differenced Hessian of the smoothed model can lead Ipopt
           // astray (into restoration, or round the iteration limit) where its L-BFGS
           // approximation does not: L-BFGS from the same start before anything slower.
-          Attempt b = run_ipopt(f, z0, spec, false);
+          Attempt b = run_ipopt(f, from, spec, false);
           b.backend.insert(b.backend.begin(), a.backend.begin(), a.backend.end());
           b.message = a.message + "; limited-memory: " + b.message;
           a = std::move(b);
@@ -862,6 +879,8 @@ RunResult optimise(const Evaluator& ev, const FreeVariables& space, const Solver
             }
           }
         }
+        a.message = global_message + a.message;
+        a.backend.insert(a.backend.begin(), global_backend.begin(), global_backend.end());
       } else if (kind == SolverKind::nlopt) {
         // DIRECT-L is deterministic and ignores the start: one global search, polished from
         // the best feasible point it saw; further starts are polished from where they are.
@@ -999,11 +1018,53 @@ RunResult optimise(const Evaluator& ev, const FreeVariables& space, const Solver
     res.evaluator_s = f.eval_s;
     return res;
   }
-  // A global search may have passed a better feasible point than where it stopped.
-  if (!f.best_z.empty() && (best.violation > kFeasibilityTolerance || f.best_f < best.f - 1e-12 * std::abs(best.f)) &&
-      (f.interrupted || (kind == SolverKind::nlopt_algorithm && is_global(algorithm)))) {
+  // The incumbent: the best feasible design evaluated in any start, the start design included.
+  // A run reports no worse point, and calls itself a success only at a point at least as good
+  // (a solver may converge to a worse local optimum than one it passed, or, on a kink, move
+  // uphill from a good start).
+  if (start_f < f.best_f) {
+    f.best_f = start_f;
+    f.best_z = starts[0];
+  }
+  // Beaten by less than 1e-4 relative, the solver's point stands: it converged within its own
+  // tolerance of one it passed (which may be a trial point within the feasibility tolerance,
+  // not a better design). Beyond, the solver stopped in a worse basin than one it saw, and the
+  // incumbent is polished.
+  const bool beaten = !f.best_z.empty() &&
+                      (best.violation > kFeasibilityTolerance || best.f - f.best_f > 1e-4 * std::max(1.0, std::abs(best.f)));
+  if (beaten && (f.interrupted || (kind == SolverKind::nlopt_algorithm && is_global(algorithm)))) {
+    // A global search's best point is its answer; an interrupted run keeps what it had.
     best.a.z = f.best_z;
     best.violation = 0;
+  } else if (beaten) {
+    // Polished from the incumbent (derivative-free: it is where the gradients misled), kept
+    // if no worse; else the incumbent stands, and the run did not converge there.
+    // (Ipopt evaluates within its bound relaxation, 1e-8 outside the box: polished from inside.)
+    std::vector<double> z_inc = f.best_z;
+    for (double& zi : z_inc) zi = std::clamp(zi, 0.0, 1.0);
+    const double f_inc = f.best_f;
+    const bool from_start = z_inc == starts[0];
+    std::string why = fmt::format("the best design evaluated ({}, {:.6g}) beat the solver's {}", from_start ? "the start" : "on the way",
+                                  f_inc, best.violation > kFeasibilityTolerance ? "infeasible point" : fmt::format("{:.6g}", best.f));
+    try {
+      Attempt p = polish(f, z_inc, spec, f_scale);
+      const Evaluation ep = f.eval(p.z.data(), false);
+      const bool held = ep.feasible() && ep.objective <= f_inc + 1e-12 * std::max(1.0, std::abs(f_inc));
+      // Where the polish converged without improving on the incumbent, the incumbent is as
+      // good as its neighbourhood holds: a converged point too.
+      best.a.z = held ? p.z : z_inc;
+      best.a.converged = p.converged;
+      best.a.max_evaluations = false;
+      best.a.backend.insert(best.a.backend.end(), p.backend.begin(), p.backend.end());
+      why += held ? "; polished from it by " + p.message : "; kept (its polish, " + p.message + ", did not improve on it)";
+    } catch (const Stop&) {
+      best.a.z = z_inc;
+      best.a.converged = false;
+    }
+    best.violation = 0;
+    best.f = f_inc;
+    res.solver_status += (res.solver_status.empty() ? "" : "; ") + why;
+    res.evaluations = f.evaluations;
   }
   const std::vector<double> z = best.a.z.empty() ? (f.best_z.empty() ? starts[0] : f.best_z) : best.a.z;
   res.x = space.from_unit(z);
