@@ -344,14 +344,17 @@ std::string ipopt_status_name(Ipopt::ApplicationReturnStatus st) {
 // (Newton steps: a fraction of L-BFGS's iterations, and Ipopt's own work per iteration — MUMPS,
 // its timers — outweighs a steady evaluation's microseconds); else its L-BFGS approximation.
 // second_order = false: L-BFGS whatever the evaluator (named "ipopt:limited-memory").
-Attempt run_ipopt(Scaled& f, const std::vector<double>& z0, const SolverSpec& spec, bool second_order = true) {
-  const bool hessian = second_order && f.cheap() && f.n() <= kMaxFree;
-  Ipopt::SmartPtr<DesignNlp> nlp = new DesignNlp(f, z0, hessian);
-  Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
-  auto o = app->Options();
+// One IpoptApplication a thread, its fixed options set and initialised once: creating one
+// registers and parses Ipopt's few hundred options (string compares, allocations), half the
+// wall time of a layout search's thousands of small runs. The options that vary are set per
+// run. (Ipopt runs one at a time: MUMPS keeps global state.)
+Ipopt::SmartPtr<Ipopt::IpoptApplication> ipopt_application() {
+  thread_local Ipopt::SmartPtr<Ipopt::IpoptApplication> app;
+  if (Ipopt::IsValid(app)) return app;
+  Ipopt::SmartPtr<Ipopt::IpoptApplication> a = IpoptApplicationFactory();
+  auto o = a->Options();
   o->SetIntegerValue("print_level", 0);
   o->SetStringValue("sb", "yes");
-  if (!hessian) o->SetStringValue("hessian_approximation", "limited-memory");
   // Monotone barrier from μ = 0.01 (Ipopt's default start is 0.1): the starts lie inside the
   // box, and on the shipped problems this takes 40 % less wall time than the adaptive rule
   // (docs/benchmarks/optimise-epyc-2core-stop18.txt).
@@ -371,16 +374,31 @@ Attempt run_ipopt(Scaled& f, const std::vector<double>& z0, const SolverSpec& sp
   // time. Same optima, 15-23 % less wall time on every shipped problem
   // (docs/benchmarks/optimise-xeon-2core-stop21.txt).
   o->SetIntegerValue("min_refinement_steps", 0);
-  o->SetNumericValue("tol", spec.tolerance);
   o->SetNumericValue("constr_viol_tol", 1e-8);
   o->SetNumericValue("acceptable_tol", 1e-6);
-  o->SetIntegerValue("max_iter", spec.max_evaluations > 0 ? spec.max_evaluations : 300);
+  if (a->Initialize() != Ipopt::Solve_Succeeded) return nullptr;
+  app = a;
+  return app;
+}
+
+// Ipopt with second derivatives by differences where the evaluator says gradients are cheap
+// (Newton steps: a fraction of L-BFGS's iterations, and Ipopt's own work per iteration — MUMPS,
+// its timers — outweighs a steady evaluation's microseconds); else its L-BFGS approximation.
+// second_order = false: L-BFGS whatever the evaluator (named "ipopt:limited-memory").
+Attempt run_ipopt(Scaled& f, const std::vector<double>& z0, const SolverSpec& spec, bool second_order = true) {
+  const bool hessian = second_order && f.cheap() && f.n() <= kMaxFree;
+  Ipopt::SmartPtr<DesignNlp> nlp = new DesignNlp(f, z0, hessian);
+  Ipopt::SmartPtr<Ipopt::IpoptApplication> app = ipopt_application();
   Attempt a;
-  if (app->Initialize() != Ipopt::Solve_Succeeded) {
+  if (!Ipopt::IsValid(app)) {
     a.message = "Ipopt did not initialise";
     a.z = z0;
     return a;
   }
+  auto o = app->Options();
+  o->SetStringValue("hessian_approximation", hessian ? "exact" : "limited-memory");
+  o->SetNumericValue("tol", spec.tolerance);
+  o->SetIntegerValue("max_iter", spec.max_evaluations > 0 ? spec.max_evaluations : 300);
   const Ipopt::ApplicationReturnStatus st = app->OptimizeTNLP(nlp);
   a.z = nlp->z();
   a.iterations = nlp->iterations;
