@@ -3,6 +3,7 @@
 
 #include "helpers.hpp"
 #include "hmt/batch.hpp"
+#include "hmt/options.hpp"
 
 using namespace hmt;
 using namespace hmt::test;
@@ -277,4 +278,51 @@ TEST_CASE("The inverse batch near lockup, its slow lanes resumed together, equal
       require_same_columns(batch, scalar, 1e-9);
     }
   }
+}
+
+TEST_CASE("A batch streamed in chunks through a sink gives the numbers of evaluate and every point once", "[batch][threads]") {
+  Rng r(900);
+  const Transmission<double> t = random_transmission(r, true, LossKind::pourmovahed, true);
+  const Eigen::Index n = 10007;  // not a multiple of any chunk below
+  const ForwardBatch fwd = random_forward(r, n, Load::output_torque);
+  InverseBatch inv;
+  inv.load = Load::output_torque;
+  inv.omega_e = Eigen::ArrayXd::Constant(n, 2000 * units::rpm);
+  inv.omega_o = Eigen::ArrayXd::LinSpaced(n, 5.0, 180.0);
+  inv.target = Eigen::ArrayXd::LinSpaced(n, 900.0, 150.0);
+  const ForwardView fv{fwd.load, n, fwd.omega_e.data(), fwd.eps_1.data(), fwd.eps_2.data(), fwd.target.data()};
+  const InverseView iv{inv.load, n, inv.omega_e.data(), inv.omega_o.data(), inv.target.data()};
+  PointTable whole_f, whole_i;
+  evaluate(t, fwd, whole_f);
+  evaluate(t, inv, whole_i);
+  const Eigen::Index chunk = GENERATE(Eigen::Index(kLanes), Eigen::Index(64), Eigen::Index(4096));
+  const int threads = GENERATE(1, 2);
+  INFO("chunk " << chunk << ", " << threads << " threads");
+  BatchOptions o;
+  o.threads = threads;
+  o.min_per_thread = 1000;
+  for (const bool inverse : {false, true}) {
+    INFO((inverse ? "inverse" : "forward"));
+    // The sink writes the rows it is given into a whole table (distinct rows: safe across
+    // threads) and counts the visits of each point.
+    PointTable assembled;
+    resize(assembled, n);
+    std::vector<int> visits(std::size_t(n), 0);
+    const ChunkSink sink = [&](const PointTable& part, Eigen::Index first, Eigen::Index count) {
+      REQUIRE(count <= chunk);
+      for_each_field([&](const char*, Eigen::ArrayXd& to, const Eigen::ArrayXd& from) { to.segment(first, count) = from.head(count); },
+                     assembled, part);
+      for (Eigen::Index i = first; i < first + count; ++i) ++visits[std::size_t(i)];
+    };
+    const bool ran = inverse ? evaluate_chunked(t, iv, sink, o, chunk) : evaluate_chunked(t, fv, sink, o, chunk);
+    REQUIRE(ran);
+    CHECK(std::all_of(visits.begin(), visits.end(), [](int v) { return v == 1; }));
+    require_same_columns(assembled, inverse ? whole_i : whole_f, 0.0);
+  }
+  // A chunk below the lane count, or no sink, is refused; a set cancel flag stops it.
+  CHECK_THROWS_AS(evaluate_chunked(t, fv, [](const PointTable&, Eigen::Index, Eigen::Index) {}, o, kLanes - 1), OptionError);
+  CHECK_THROWS_AS(evaluate_chunked(t, fv, ChunkSink{}, o), std::invalid_argument);
+  std::atomic<bool> stop{true};
+  o.cancel = &stop;
+  CHECK_FALSE(evaluate_chunked(t, fv, [](const PointTable&, Eigen::Index, Eigen::Index) {}, o));
 }

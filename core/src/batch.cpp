@@ -248,6 +248,37 @@ bool run_batch(const Transmission<double>& t, const View& in, PointTable& out, c
   });
 }
 
+// Rows [b, b + n) of a view, as a view.
+ForwardView rows_of(const ForwardView& v, Index b, Index n) {
+  return {v.load, n, v.omega_e + b, v.eps_1 + b, v.eps_2 + b, v.target + b};
+}
+InverseView rows_of(const InverseView& v, Index b, Index n) { return {v.load, n, v.omega_e + b, v.omega_o + b, v.target + b}; }
+
+template <class View>
+bool run_chunked(const Transmission<double>& t, const View& in, const ChunkSink& sink, const BatchOptions& o, Index chunk) {
+  o.validate();
+  check(in);
+  require_option(chunk >= kLanes && chunk <= (Index(1) << 24), "evaluate_chunked chunk", double(chunk),
+                 "must be from the lane count to 2^24 points");
+  if (!sink) throw std::invalid_argument("evaluate_chunked: no sink");
+  const Index n = in.n;
+  const int threads = batch_threads(n, o);
+  return with_kernel(t, o.solver, [&](const auto& k) {
+    return parallel_for(
+        std::size_t(n), threads, std::size_t(chunk),
+        [&](std::size_t b, std::size_t e) {
+          // The thread's chunk table, reused from chunk to chunk and from call to call: it
+          // stays in cache, and the rows are written there instead of streamed to memory.
+          thread_local PointTable part;
+          if (part.eta.size() < chunk) resize(part, chunk);
+          const Index m = Index(e - b);
+          solve_range(k, rows_of(in, Index(b), m), part, 0, m, false);
+          sink(part, Index(b), m);
+        },
+        o.cancel);
+  });
+}
+
 template <class View>
 void run_scalar(const Transmission<double>& t, const View& in, PointTable& out, const SolverOptions& o) {
   o.validate();
@@ -330,6 +361,15 @@ bool evaluate(const Transmission<double>& t, const ForwardView& in, PointTable& 
 }
 bool evaluate(const Transmission<double>& t, const InverseView& in, PointTable& out, const BatchOptions& o) {
   return run_batch(t, in, out, o);
+}
+
+bool evaluate_chunked(const Transmission<double>& t, const ForwardView& in, const ChunkSink& sink, const BatchOptions& o,
+                      Eigen::Index chunk) {
+  return run_chunked(t, in, sink, o, chunk);
+}
+bool evaluate_chunked(const Transmission<double>& t, const InverseView& in, const ChunkSink& sink, const BatchOptions& o,
+                      Eigen::Index chunk) {
+  return run_chunked(t, in, sink, o, chunk);
 }
 
 void BatchOptions::validate() const {

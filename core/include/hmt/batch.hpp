@@ -8,6 +8,7 @@
 // per point, and in contiguous blocks over `threads` threads. The result does
 // not depend on the thread count. Concurrent calls with distinct outputs are safe.
 #include <atomic>
+#include <functional>
 
 #include <Eigen/Core>
 
@@ -59,6 +60,22 @@ bool evaluate(const Transmission<double>& t, const ForwardBatch& in, PointTable&
 bool evaluate(const Transmission<double>& t, const InverseBatch& in, PointTable& out, const BatchOptions& o = {});
 bool evaluate(const Transmission<double>& t, const ForwardView& in, PointTable& out, const BatchOptions& o = {});
 bool evaluate(const Transmission<double>& t, const InverseView& in, PointTable& out, const BatchOptions& o = {});
+
+// A batch streamed through a consumer in chunks that stay in cache, end to end: the kernel
+// fills a small table per chunk (one a thread, reused), and sink(part, first, count) takes its
+// rows [0, count) — points [first, first + count) of the input — to reduce them or write them
+// out before the next chunk overwrites them. A table of 10⁶ points written whole goes to
+// memory and back (38 doubles a point); chunked, the rate stays that of 10⁴ points
+// (benchmarks/steady_state). Each thread runs its chunks in order, so a sink must be safe for
+// concurrent calls on distinct chunks (as writing rows it owns, or per-chunk partial sums);
+// the numbers are those of evaluate(), whatever the thread count or chunk size.
+// chunk: points per chunk, from kLanes to 2^24 (4096: 38 fields in 1.2 MB).
+// Returns false when o.cancel stopped the evaluation (some chunks then never reached sink).
+using ChunkSink = std::function<void(const PointTable& part, Eigen::Index first, Eigen::Index count)>;
+bool evaluate_chunked(const Transmission<double>& t, const ForwardView& in, const ChunkSink& sink, const BatchOptions& o = {},
+                      Eigen::Index chunk = 4096);
+bool evaluate_chunked(const Transmission<double>& t, const InverseView& in, const ChunkSink& sink, const BatchOptions& o = {},
+                      Eigen::Index chunk = 4096);
 
 // Plain scalar loop over the same points (reference and benchmark baseline).
 void evaluate_scalar(const Transmission<double>& t, const ForwardBatch& in, PointTable& out, const SolverOptions& o = {});
