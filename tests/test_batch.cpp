@@ -308,14 +308,16 @@ TEST_CASE("A batch streamed in chunks through a sink gives the numbers of evalua
     PointTable assembled;
     resize(assembled, n);
     std::vector<int> visits(std::size_t(n), 0);
+    std::atomic<bool> oversized{false};  // (no Catch assertion inside the sink: it runs on the workers)
     const ChunkSink sink = [&](const PointTable& part, Eigen::Index first, Eigen::Index count) {
-      REQUIRE(count <= chunk);
+      if (count > chunk) oversized = true;
       for_each_field([&](const char*, Eigen::ArrayXd& to, const Eigen::ArrayXd& from) { to.segment(first, count) = from.head(count); },
                      assembled, part);
       for (Eigen::Index i = first; i < first + count; ++i) ++visits[std::size_t(i)];
     };
     const bool ran = inverse ? evaluate_chunked(t, iv, sink, o, chunk) : evaluate_chunked(t, fv, sink, o, chunk);
     REQUIRE(ran);
+    CHECK_FALSE(oversized.load());
     CHECK(std::all_of(visits.begin(), visits.end(), [](int v) { return v == 1; }));
     require_same_columns(assembled, inverse ? whole_i : whole_f, 0.0);
   }
