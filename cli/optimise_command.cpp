@@ -408,6 +408,8 @@ int run_layout_design(const OptimiseArgs& a, const io::DesignFile& file, const d
     for (std::size_t k = 0; k < L.vars.size(); ++k) d[L.vars[k].var.name] = c.x[k];
     top.push_back({{"objective", c.objective}, {"design", d}});
   }
+  // The best combination's final run: what its solver said (and whether the incumbent rule acted).
+  j["solver_status"] = res.run.solver_status;
   j["search"] = {{"combinations", res.combinations}, {"skipped_not_assembling", res.skipped}, {"evaluations", res.evaluations},
                  {"wall_s", res.wall_s}, {"threads", resolve_threads(a.threads)}, {"guarantee", res.guarantee}, {"best", top}};
   // The target points (both designs) and the constraints at the optimum.
@@ -455,7 +457,8 @@ int run_layout_design(const OptimiseArgs& a, const io::DesignFile& file, const d
   }
   if (a.quiet && code == 0) return code;
   std::cout << fmt::format("hmt optimise — {}\n{}\n\n", L.name.empty() ? a.problem : L.name, L.description);
-  std::cout << fmt::format("  status     {}   (layout search; inner solver {})\n", j["status"].get<std::string>(), spec.solver.name());
+  std::cout << fmt::format("  status     {}   (layout search; inner solver {}{})\n", j["status"].get<std::string>(), spec.solver.name(),
+                           res.run.solver_status.empty() ? "" : ": " + res.run.solver_status);
   std::cout << fmt::format("  objective  {}: {} (start design: {})\n", j["objective_kind"].get<std::string>(),
                            ok ? fmt::format("{:.6g}", eb.objective) : "-", e0.solved ? fmt::format("{:.6g}", e0.objective) : "no solution");
   std::cout << fmt::format("  search     {} combinations, {} lattice points that cannot assemble skipped, {} evaluations, {:.2f} s on {} threads\n",
