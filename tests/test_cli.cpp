@@ -976,6 +976,14 @@ TEST_CASE("hmt simulate: each class of bad input exits with code 2 and names fil
       {"steady engine key", variant_cycle("speed_rpm = 2000.0", "speed_rpm = 2000.0\npower_kW = 100"), {"engine.power_kW", "full-load"}},
       {"missing trace", variant_cycle("load_kN = 3.0\neps_1 = [[0.0, 0.3], [2.0, 0.6]]", "trace = \"no_such_trace.csv\""),
        {"cycle.trace = \"no_such_trace.csv\""}},
+      {"pressure cut-off at the relief setting", variant_cycle("line_volume_L = 1.0", "line_volume_L = 1.0\nrelief_bar = 400\npressure_cutoff_bar = 400"),
+       {"hydraulics.pressure_cutoff_bar = 400", "below relief_bar"}},
+      {"cut-off band as wide as the cut-off", variant_cycle("line_volume_L = 1.0", "line_volume_L = 1.0\nrelief_bar = 400\npressure_cutoff_bar = 380\npressure_cutoff_band_bar = 380"),
+       {"hydraulics.pressure_cutoff_band_bar = 380", "below pressure_cutoff_bar"}},
+      {"cut-off band without a cut-off", variant_cycle("line_volume_L = 1.0", "line_volume_L = 1.0\npressure_cutoff_band_bar = 20"),
+       {"hydraulics.pressure_cutoff_band_bar = 20", "needs pressure_cutoff_bar"}},
+      {"NaN cut-off", variant_cycle("line_volume_L = 1.0", "line_volume_L = 1.0\nrelief_bar = 400\npressure_cutoff_bar = nan"),
+       {"hydraulics.pressure_cutoff_bar = nan"}},
   };
   check_bad_files("simulate", "sim_bad", cases);
   {
