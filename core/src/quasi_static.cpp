@@ -216,10 +216,7 @@ SimulationResult<double> simulate_quasi_static(const PowertrainSpec<double>& spe
     const Driver& drv = cycle.driver;
     const auto zero_drive_brake = [&](Interval& x) {
       const double dir = x.v_r < 0.0 ? -1.0 : 1.0;
-      const auto lossless = [&](double v) {
-        const UnitSpeeds<double> u = unit_speeds(pt.circuit, x.w_e, v * i_fr / r_w);
-        return schedule_of_ratio(pt.D_2 * u.omega_2 / (pt.D_1 * u.omega_1));
-      };
+      const auto lossless = [&](double v) { return pt.lossless_schedule(x.w_e, v * i_fr / r_w); };
       const double s_l = lossless(x.v), s_ff = lossless(tr.speed(x.t + drv.preview));
       const double B_was = x.brake;
       double B = 0.0;
@@ -333,8 +330,7 @@ SimulationResult<double> simulate_quasi_static(const PowertrainSpec<double>& spe
       // (With a pressure cut-off the relief valves stay shut: the settings' lead is taken back.)
       if (missed[k] && !pt.loop.has_cutoff() && p.status == 0.0 && std::abs(p.dp) >= 0.999 * p_limit) {
         const double w_o_c = tr.speed(x.t + cycle.driver.preview) * i_fr / r_w;
-        const UnitSpeeds<double> u = unit_speeds(pt.circuit, x.w_e, w_o_c);
-        const double s_c = schedule_of_ratio(pt.D_2 * u.omega_2 / (pt.D_1 * u.omega_1));
+        const double s_c = pt.lossless_schedule(x.w_e, w_o_c);
         if (std::isfinite(s_c)) {
           const double e1 = schedule_eps_1(std::clamp(s_c, -2.0, 2.0)), e2 = schedule_eps_2(std::clamp(s_c, -2.0, 2.0));
           const double Q_r = pt.D_1 * p.omega_1 * (e1 - p.eps_1) - pt.D_2 * p.omega_2 * (e2 - p.eps_2);

@@ -283,6 +283,13 @@ template <class Circuit, class B1, class B2, class P> struct Powertrain {
     return {V(vehicle.wheel_viscous * w_w + vehicle.wheel_coulomb * s_w), V(vehicle.brake_torque_max * brake * s_w)};
   }
 
+  // The schedule parameter of the lossless settings at engine and output speeds (w_e, w_o):
+  // the units' flows equal, D_1·ε_1·ω_1 = D_2·ε_2·ω_2 (steady_state.hpp's control law).
+  template <class V> V lossless_schedule(const V& w_e, const V& w_o) const {
+    const UnitSpeeds<V> w = unit_speeds(circuit, w_e, w_o);
+    return schedule_of_ratio(V(V(D_2 * w.omega_2) / V(D_1 * w.omega_1)));
+  }
+
   // The torque the output shaft must supply to hold the vehicle at speed v [m/s] against its
   // resistances, with no acceleration (the load of a steady operating point).
   template <class V> V steady_load_torque(const V& v, const Commands<V>& c) const {

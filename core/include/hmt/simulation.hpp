@@ -143,10 +143,7 @@ template <class PT, class V> Commands<V> cycle_commands(const PT& pt, const Work
   // Lossless feed-forward at the engine's speed, or its set speed while it droops below it.
   const double i_fr = pt.vehicle.final_drive, r_w = pt.vehicle.wheel_radius;
   const V w_ff = num::max(w_e, m.omega_set);
-  const auto lossless = [&](const V& w_o) {
-    const UnitSpeeds<V> w = unit_speeds(pt.circuit, w_ff, w_o);
-    return schedule_of_ratio(V(V(pt.D_2 * w.omega_2) / V(pt.D_1 * w.omega_1)));
-  };
+  const auto lossless = [&](const V& w_o) { return pt.lossless_schedule(w_ff, w_o); };
   const V s_ff = lossless(constant<V>(in.v_ff * i_fr / r_w));
   // The demand in the direction of travel; the integral z_v is kept in that direction too, so
   // that what it has learnt (the leakage to make up) carries over a reversal.
@@ -186,7 +183,7 @@ template <class PT, class V> Commands<V> cycle_commands(const PT& pt, const Work
   // not one that lowers it. (Both meet at the lossless setting: the command stays continuous.)
   if (pt.loop.has_cutoff()) {
     const UnitSpeeds<V> w = unit_speeds(pt.circuit, w_e, y[state::omega_o]);
-    const V s_units = schedule_of_ratio(V(V(pt.D_2 * w.omega_2) / V(pt.D_1 * w.omega_1)));
+    const V s_units = pt.lossless_schedule(w_e, y[state::omega_o]);
     const V s_c = num::clamp(s_raw, constant<V>(-2.0), constant<V>(2.0));
     const V mismatch = V(V(pt.D_1 * V(schedule_eps_1(s_c) * w.omega_1)) - V(pt.D_2 * V(schedule_eps_2(s_c) * w.omega_2)));
     m.cutoff = num::select(num::ge(V(mismatch * y[state::dp]), zero), pt.loop.cutoff(y[state::dp]), zero);
