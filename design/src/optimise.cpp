@@ -340,14 +340,10 @@ std::string ipopt_status_name(Ipopt::ApplicationReturnStatus st) {
   return fmt::format("Ipopt status {}", int(st));
 }
 
-// Ipopt with second derivatives by differences where the evaluator says gradients are cheap
-// (Newton steps: a fraction of L-BFGS's iterations, and Ipopt's own work per iteration — MUMPS,
-// its timers — outweighs a steady evaluation's microseconds); else its L-BFGS approximation.
-// second_order = false: L-BFGS whatever the evaluator (named "ipopt:limited-memory").
 // One IpoptApplication a thread, its fixed options set and initialised once: creating one
-// registers and parses Ipopt's few hundred options (string compares, allocations), half the
-// wall time of a layout search's thousands of small runs. The options that vary are set per
-// run. (Ipopt runs one at a time: MUMPS keeps global state.)
+// registers and parses Ipopt's few hundred options (string compares, allocations) — 7 % of a
+// layout search's thousands of small runs. The options that vary are set per run. (Ipopt runs
+// one at a time: MUMPS keeps global state.)
 Ipopt::SmartPtr<Ipopt::IpoptApplication> ipopt_application() {
   thread_local Ipopt::SmartPtr<Ipopt::IpoptApplication> app;
   if (Ipopt::IsValid(app)) return app;
@@ -1048,9 +1044,10 @@ RunResult optimise(const Evaluator& ev, const FreeVariables& space, const Solver
   // tolerance of one it passed (which may be a trial point within the feasibility tolerance,
   // not a better design). Beyond, the solver stopped in a worse basin than one it saw, and the
   // incumbent is polished.
-  const bool beaten = !f.best_z.empty() &&
-                      (best.violation > kFeasibilityTolerance || best.f - f.best_f > 1e-4 * std::max(1.0, std::abs(best.f)));
-  if (beaten && (f.interrupted || (kind == SolverKind::nlopt_algorithm && is_global(algorithm)))) {
+  const bool infeasible = best.violation > kFeasibilityTolerance;
+  const bool passed = !f.best_z.empty() && (infeasible || f.best_f < best.f - 1e-12 * std::abs(best.f));
+  const bool beaten = passed && (infeasible || best.f - f.best_f > 1e-4 * std::max(1.0, std::abs(best.f)));
+  if (passed && (f.interrupted || (kind == SolverKind::nlopt_algorithm && is_global(algorithm)))) {
     // A global search's best point is its answer; an interrupted run keeps what it had.
     best.a.z = f.best_z;
     best.violation = 0;
@@ -1063,7 +1060,7 @@ RunResult optimise(const Evaluator& ev, const FreeVariables& space, const Solver
     const double f_inc = f.best_f;
     const bool from_start = z_inc == starts[0];
     std::string why = fmt::format("the best design evaluated ({}, {:.6g}) beat the solver's {}", from_start ? "the start" : "on the way",
-                                  f_inc, best.violation > kFeasibilityTolerance ? "infeasible point" : fmt::format("{:.6g}", best.f));
+                                  f_inc, infeasible ? "infeasible point" : fmt::format("{:.6g}", best.f));
     try {
       Attempt p = polish(f, z_inc, spec, f_scale);
       const Evaluation ep = f.eval(p.z.data(), false);
@@ -1083,6 +1080,16 @@ RunResult optimise(const Evaluator& ev, const FreeVariables& space, const Solver
     best.f = f_inc;
     res.solver_status += (res.solver_status.empty() ? "" : "; ") + why;
     res.evaluations = f.evaluations;
+    if (f.error) {
+      // The evaluator threw in the polish: as in a start, the run ends there, with no answer.
+      res.status = RunStatus::evaluation_error;
+      res.error = f.error_message;
+      res.exception = f.error;
+      res.x = space.from_unit(z_inc);
+      res.wall_s = std::chrono::duration<double>(Clock::now() - t0).count();
+      res.evaluator_s = f.eval_s;
+      return res;
+    }
   }
   const std::vector<double> z = best.a.z.empty() ? (f.best_z.empty() ? starts[0] : f.best_z) : best.a.z;
   res.x = space.from_unit(z);

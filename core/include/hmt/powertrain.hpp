@@ -285,8 +285,9 @@ template <class Circuit, class B1, class B2, class P> struct Powertrain {
 
   // The schedule parameter of the lossless settings at engine and output speeds (w_e, w_o):
   // the units' flows equal, D_1·ε_1·ω_1 = D_2·ε_2·ω_2 (steady_state.hpp's control law).
-  template <class V> V lossless_schedule(const V& w_e, const V& w_o) const {
-    const UnitSpeeds<V> w = unit_speeds(circuit, w_e, w_o);
+  template <class V> V lossless_schedule(const V& w_e, const V& w_o) const { return lossless_schedule(unit_speeds(circuit, w_e, w_o)); }
+  // The same at the units' speeds w.
+  template <class V> V lossless_schedule(const UnitSpeeds<V>& w) const {
     return schedule_of_ratio(V(V(D_2 * w.omega_2) / V(D_1 * w.omega_1)));
   }
 

@@ -183,7 +183,7 @@ template <class PT, class V> Commands<V> cycle_commands(const PT& pt, const Work
   // not one that lowers it. (Both meet at the lossless setting: the command stays continuous.)
   if (pt.loop.has_cutoff()) {
     const UnitSpeeds<V> w = unit_speeds(pt.circuit, w_e, y[state::omega_o]);
-    const V s_units = pt.lossless_schedule(w_e, y[state::omega_o]);
+    const V s_units = pt.lossless_schedule(w);
     const V s_c = num::clamp(s_raw, constant<V>(-2.0), constant<V>(2.0));
     const V mismatch = V(V(pt.D_1 * V(schedule_eps_1(s_c) * w.omega_1)) - V(pt.D_2 * V(schedule_eps_2(s_c) * w.omega_2)));
     m.cutoff = num::select(num::ge(V(mismatch * y[state::dp]), zero), pt.loop.cutoff(y[state::dp]), zero);
