@@ -24,6 +24,7 @@ set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 
 include(cmake/HmtDependencies.cmake)
 include(cmake/HmtWarnings.cmake)
+include(cmake/HmtKernels.cmake)
 
 # Where the public data lives (read, never copied): ../shared/data beside the checkout.
 set(HMT_SHARED_DATA_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../shared/data" CACHE PATH

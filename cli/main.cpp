@@ -4,10 +4,13 @@
 #include <exception>
 #include <functional>
 #include <iostream>
+#include <string>
+#include <vector>
 
 #include "commands.hpp"
 #include "hmt/fitting/solver_logging.hpp"
 #include "hmt/input_file.hpp"
+#include "hmt/kernel.hpp"
 #include "hmt/options.hpp"
 #include "ranks.hpp"
 
@@ -19,8 +22,17 @@ std::uintmax_t input_size_limit() { return memory_budget() / 4; }
 
 int main(int argc, char** argv) {
   hmt::fitting::quiet_solver_logging();  // Ceres' glog output never reaches the terminal
+  // The kernel is chosen at start-up (hmt/kernel.hpp): a bad HMT_ISA ends the run here.
+  std::string kernel;
+  try {
+    kernel = hmt::kernel::describe();
+  } catch (const std::exception& e) {
+    std::cerr << "hmt: " << hmt::one_line(e.what()) << "\n";
+    return hmt::cli::kExitBadInput;
+  }
   CLI::App app{"hmtkit: design of hydrostatic-mechanical power split CVTs", "hmt"};
-  app.set_version_flag("--version", std::string("hmt ") + HMT_VERSION + " (MPI: " + hmt::cli::mpi_support() + ")");
+  app.set_version_flag("--version", std::string("hmt ") + HMT_VERSION + " (MPI: " + hmt::cli::mpi_support() +
+                                        "; kernel: " + kernel + ")");
   app.require_subcommand(1);
   std::function<int()> run;
   const auto steady = hmt::cli::add_steady(app);
@@ -55,6 +67,21 @@ int main(int argc, char** argv) {
   // tooth pairs and layout lattices; any other command runs on rank 0 alone (the others
   // wait), so that files are written once.
   hmt::cli::Ranks& ranks = hmt::cli::Ranks::world();
+  // Every rank runs rank 0's kernel, so that files stay bit for bit those of one process.
+  if (ranks.size() > 1) {
+    const std::vector<std::string> names = ranks.allgather(std::string(hmt::kernel::name()));
+    std::string error;
+    try {
+      if (names[0] != hmt::kernel::name()) hmt::kernel::select(names[0]);
+    } catch (const std::exception& e) {
+      error = e.what();
+    }
+    if (ranks.any(!error.empty())) {
+      if (!error.empty()) std::cerr << "hmt: MPI rank " << ranks.rank() << " cannot run rank 0's kernel: " << hmt::one_line(error) << "\n";
+      ranks.finish();
+      return hmt::cli::kExitFailure;
+    }
+  }
   const std::string command = app.get_subcommands().empty() ? "" : app.get_subcommands().front()->get_name();
   if (ranks.size() > 1 && command != "sweep" && command != "optimise" && command != "optimize") {
     if (ranks.root())

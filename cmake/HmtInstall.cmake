@@ -25,6 +25,10 @@ install(TARGETS hmt_core hmt_fitting hmt_design hmt_io hmtkit EXPORT hmtkitTarge
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
         INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(TARGETS hmt RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+# The kernel modules, where the installed library looks for them (hmt/kernel.hpp).
+foreach(isa IN LISTS HMT_KERNEL_ISAS)
+  install(TARGETS hmt_kernel_${isa} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/hmtkit)
+endforeach()
 install(DIRECTORY core/include/ fitting/include/ design/include/ io/include/ "${HMT_GENERATED_INCLUDE_DIR}/"
         DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} FILES_MATCHING PATTERN "*.hpp")
 # The reference integrator (CVODE) is a test and benchmark tool: not installed.

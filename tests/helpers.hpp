@@ -2,7 +2,9 @@
 // Random designs and operating points for the property tests (fixed seeds).
 #include <cmath>
 #include <random>
+#include <string>
 
+#include "hmt/kernel.hpp"
 #include "hmt/steady_state.hpp"
 #include "hmt/units.hpp"
 
@@ -19,6 +21,15 @@ inline constexpr bool kSanitized = false;
 inline double rel_err(double a, double b, double scale = 0.0) {
   return std::abs(a - b) / std::max({std::abs(a), std::abs(b), scale, 1e-300});
 }
+
+// Restores the process's kernel (hmt/kernel.hpp) when a test that selects others ends.
+struct KernelGuard {
+  std::string was{kernel::name()};
+  KernelGuard() = default;
+  KernelGuard(const KernelGuard&) = delete;
+  KernelGuard& operator=(const KernelGuard&) = delete;
+  ~KernelGuard() { kernel::select(was); }
+};
 
 struct Rng {
   std::mt19937_64 g;

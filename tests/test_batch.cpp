@@ -60,6 +60,7 @@ void require_same_columns(const PointTable& a, const PointTable& b, double tol) 
           else worst = std::max(worst, std::abs(x[i] - y[i]) / std::max(1.0, std::max(std::abs(x[i]), std::abs(y[i]))));
         }
         CHECK(nan_mismatch == 0);
+        INFO("worst relative difference " << worst);
         CHECK(worst <= (std::string(name) == "iterations" ? 1.0 : tol));
       },
       a, b);
@@ -295,7 +296,7 @@ TEST_CASE("A batch streamed in chunks through a sink gives the numbers of evalua
   PointTable whole_f, whole_i;
   evaluate(t, fwd, whole_f);
   evaluate(t, inv, whole_i);
-  const Eigen::Index chunk = GENERATE(Eigen::Index(kLanes), Eigen::Index(64), Eigen::Index(4096));
+  const Eigen::Index chunk = GENERATE(Eigen::Index(1), Eigen::Index(kLanes), Eigen::Index(64), Eigen::Index(4096));
   const int threads = GENERATE(1, 2);
   INFO("chunk " << chunk << ", " << threads << " threads");
   BatchOptions o;
@@ -321,10 +322,64 @@ TEST_CASE("A batch streamed in chunks through a sink gives the numbers of evalua
     CHECK(std::all_of(visits.begin(), visits.end(), [](int v) { return v == 1; }));
     require_same_columns(assembled, inverse ? whole_i : whole_f, 0.0);
   }
-  // A chunk below the lane count, or no sink, is refused; a set cancel flag stops it.
-  CHECK_THROWS_AS(evaluate_chunked(t, fv, [](const PointTable&, Eigen::Index, Eigen::Index) {}, o, kLanes - 1), OptionError);
+  // An empty chunk, or no sink, is refused; a set cancel flag stops it.
+  CHECK_THROWS_AS(evaluate_chunked(t, fv, [](const PointTable&, Eigen::Index, Eigen::Index) {}, o, 0), OptionError);
   CHECK_THROWS_AS(evaluate_chunked(t, fv, ChunkSink{}, o), std::invalid_argument);
   std::atomic<bool> stop{true};
   o.cancel = &stop;
   CHECK_FALSE(evaluate_chunked(t, fv, [](const PointTable&, Eigen::Index, Eigen::Index) {}, o));
+}
+
+TEST_CASE("Every kernel this machine runs gives the numbers of the SSE2 kernel on every circuit and loss model", "[batch][kernel]") {
+  // 10^5 random points per circuit and loss model, forward and inverse (near lockup among
+  // them), on each instruction set: bit for bit the SSE2 kernel's (no kernel contracts
+  // multiply-adds, and a lane is evaluated as the double would be), which is the scalar loop's
+  // to round-off.
+  const KernelGuard guard;
+  const std::vector<std::string> isas = kernel::available();
+  REQUIRE(isas.front() == "sse2");
+  const Eigen::Index n = kSanitized ? 4000 : 100000;
+  for (const bool oc : {true, false})
+    for (const LossKind kind : {LossKind::lossless, LossKind::constant, LossKind::pourmovahed, LossKind::schloesser,
+                                LossKind::mccandlish_dorey, LossKind::polynomial}) {
+      Rng r(7000 + 10 * int(kind) + oc);
+      const Transmission<double> t = random_transmission(r, oc, kind, true);
+      const ForwardBatch fwd = random_forward(r, n, Load::output_torque);
+      InverseBatch inv;
+      inv.load = Load::output_torque;
+      inv.omega_e.resize(n);
+      inv.omega_o.resize(n);
+      inv.target.resize(n);
+      for (Eigen::Index i = 0; i < n; ++i) {
+        inv.omega_e[i] = r.uniform(100, 250);
+        inv.omega_o[i] = r.uniform(2.0, 200.0);
+        inv.target[i] = r.uniform(-900, 900);
+      }
+      const Eigen::Index m = 2000;  // the scalar loop on the first points
+      ForwardBatch fwd_m{fwd.load, fwd.omega_e.head(m), fwd.eps_1.head(m), fwd.eps_2.head(m), fwd.target.head(m)};
+      InverseBatch inv_m{inv.load, inv.omega_e.head(m), inv.omega_o.head(m), inv.target.head(m)};
+      PointTable scalar_f, scalar_i, sse2_f, sse2_i;
+      evaluate_scalar(t, fwd_m, scalar_f);
+      evaluate_scalar(t, inv_m, scalar_i);
+      for (const std::string& isa : isas) {
+        INFO("kernel " << isa << (oc ? ", output" : ", input") << " coupled, loss model " << int(kind));
+        kernel::select(isa);
+        REQUIRE(kernel::name() == isa);
+        PointTable f, i, f_m, i_m;
+        evaluate(t, fwd, f);
+        evaluate(t, inv, i);
+        if (isa == "sse2") {
+          sse2_f = f;
+          sse2_i = i;
+        }
+        require_same_columns(f, sse2_f, 0.0);
+        require_same_columns(i, sse2_i, 0.0);
+        evaluate(t, fwd_m, f_m);
+        evaluate(t, inv_m, i_m);
+        require_same_columns(f_m, scalar_f, 1e-9);
+        require_same_columns(i_m, scalar_i, 1e-9);
+      }
+    }
+  // A kernel this CPU or build lacks is refused by name.
+  CHECK_THROWS_WITH(kernel::select("avx9"), Catch::Contains("avx9"));
 }

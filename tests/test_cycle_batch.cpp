@@ -106,3 +106,30 @@ TEST_CASE("Cycle batch input errors name the machine", "[dynamics][batch]") {
   b.threads = -1;
   CHECK_THROWS_AS(simulate_batch(designs(true, 1), short_cycle(false), test::options(0.01), b), OptionError);
 }
+
+TEST_CASE("The cycle runs of every kernel this machine runs agree with the SSE2 ones", "[dynamics][batch][kernel]") {
+  // Single runs, and the lanes of the cycle batch, on each instruction set against the SSE2
+  // single runs. A single run is the same bit for bit (no kernel contracts multiply-adds);
+  // the batch runs its lanes' groups in lockstep with a step control shared in the group, and
+  // groups are as wide as the kernel's lanes, so it agrees to the step control's tolerance
+  // (1e-9), as the lanes of one kernel do with its single runs.
+  const test::KernelGuard guard;
+  for (const bool trace : {false, true}) {
+    const std::vector<PowertrainSpec<double>> m = designs(true, 11);
+    const WorkCycle c = short_cycle(trace);
+    const SimulationOptions o = test::options(0.01);
+    kernel::select("sse2");
+    std::vector<SimulationResult<double>> ref;
+    for (const auto& machine : m) ref.push_back(simulate(machine, c, o));
+    for (const std::string& isa : kernel::available()) {
+      INFO("kernel " << isa << (trace ? ", trace" : ", schedules"));
+      kernel::select(isa);
+      const auto batch = simulate_batch(m, c, o);
+      for (std::size_t i = 0; i < m.size(); ++i) {
+        INFO("design " << i);
+        require_equal(simulate(m[i], c, o), ref[i], 0.0);
+        require_equal(batch[i], ref[i], 1e-9);
+      }
+    }
+  }
+}

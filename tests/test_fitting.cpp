@@ -13,6 +13,7 @@
 
 #include "helpers.hpp"
 #include "hmt/fitting/ceres_guard.hpp"
+#include "hmt/batch.hpp"
 #include "hmt/fitting/fit.hpp"
 #include "hmt/hydrostatic_unit.hpp"
 #include "hmt/units.hpp"
@@ -361,4 +362,32 @@ TEST_CASE("A cost function that throws inside Ceres stops the solve; the excepti
   ceres::Solve(o, &problem, &s);
   CHECK_FALSE(guard.caught());
   CHECK(x == Approx(3.0).epsilon(1e-6));
+}
+
+TEST_CASE("Ceres covariance runs in a process whose widest kernel has run", "[fitting][kernel]") {
+  // The kernel modules are built for 32- and 64-byte registers but keep Eigen at the 16 bytes
+  // Debian's Ceres is built for, and never call it: a fit with its covariance after the widest
+  // kernel has run gives the same standard errors as before (a 64-byte Eigen crossing into
+  // Ceres once ended in a double free).
+  const test::KernelGuard guard;
+  const Pourmovahed<double> truth{4.26e-9, 5e-5, 23.5e3, 53.7e-3, 53.6};
+  const FitResult before = fit(synthetic_map(truth, 0.08, 0.3, 11), ModelKind::pourmovahed, kD, kFluid);
+  kernel::select(kernel::available().back());
+  test::Rng r(5);
+  const Transmission<double> t = test::random_transmission(r, true, test::LossKind::pourmovahed, true);
+  InverseBatch in;
+  in.omega_e = Eigen::ArrayXd::Constant(1000, 2000 * units::rpm);
+  in.omega_o = Eigen::ArrayXd::LinSpaced(1000, 5.0, 180.0);
+  in.target = Eigen::ArrayXd::LinSpaced(1000, 900.0, 150.0);
+  PointTable out;
+  evaluate(t, in, out);
+  CHECK((out.status == 0.0).count() > 500);
+  const FitResult after = fit(synthetic_map(truth, 0.08, 0.3, 11), ModelKind::pourmovahed, kD, kFluid);
+  REQUIRE(after.coefficients.size() == before.coefficients.size());
+  for (std::size_t k = 0; k < before.coefficients.size(); ++k) {
+    INFO(before.coefficients[k].name);
+    CHECK(after.coefficients[k].value == before.coefficients[k].value);
+    CHECK(std::isfinite(after.coefficients[k].std_error));
+    CHECK(after.coefficients[k].std_error == before.coefficients[k].std_error);
+  }
 }

@@ -1,4 +1,5 @@
 #include "hmt/batch.hpp"
+#include "hmt/detail/kernel_table.hpp"
 
 #include <algorithm>
 #include <array>
@@ -258,8 +259,8 @@ template <class View>
 bool run_chunked(const Transmission<double>& t, const View& in, const ChunkSink& sink, const BatchOptions& o, Index chunk) {
   o.validate();
   check(in);
-  require_option(chunk >= kLanes && chunk <= (Index(1) << 24), "evaluate_chunked chunk", double(chunk),
-                 "must be from the lane count to 2^24 points");
+  require_option(chunk >= 1 && chunk <= (Index(1) << 24), "evaluate_chunked chunk", double(chunk),
+                 "must be from 1 to 2^24 points");
   if (!sink) throw std::invalid_argument("evaluate_chunked: no sink");
   const Index n = in.n;
   const int threads = batch_threads(n, o);
@@ -315,6 +316,7 @@ Transmission<Lanes> design_lanes(const Transmission<double>& base, const DesignB
 
 bool evaluate_designs(const Transmission<double>& base, const DesignBatch& designs, const ForwardBatch& points,
                       PointTable& out, const BatchOptions& o) {
+  HMT_DISPATCH(designs, base, designs, points, out, o);
   o.validate();
   const ForwardView pts = view_of(points);
   const Index n = pts.n;
@@ -351,24 +353,28 @@ OperatingPoint<double> row(const PointTable& table, Eigen::Index i) {
 }
 
 bool evaluate(const Transmission<double>& t, const ForwardBatch& in, PointTable& out, const BatchOptions& o) {
-  return run_batch(t, view_of(in), out, o);
+  return evaluate(t, view_of(in), out, o);
 }
 bool evaluate(const Transmission<double>& t, const InverseBatch& in, PointTable& out, const BatchOptions& o) {
-  return run_batch(t, view_of(in), out, o);
+  return evaluate(t, view_of(in), out, o);
 }
 bool evaluate(const Transmission<double>& t, const ForwardView& in, PointTable& out, const BatchOptions& o) {
+  HMT_DISPATCH(forward, t, in, out, o);
   return run_batch(t, in, out, o);
 }
 bool evaluate(const Transmission<double>& t, const InverseView& in, PointTable& out, const BatchOptions& o) {
+  HMT_DISPATCH(inverse, t, in, out, o);
   return run_batch(t, in, out, o);
 }
 
 bool evaluate_chunked(const Transmission<double>& t, const ForwardView& in, const ChunkSink& sink, const BatchOptions& o,
                       Eigen::Index chunk) {
+  HMT_DISPATCH(forward_chunked, t, in, sink, o, chunk);
   return run_chunked(t, in, sink, o, chunk);
 }
 bool evaluate_chunked(const Transmission<double>& t, const InverseView& in, const ChunkSink& sink, const BatchOptions& o,
                       Eigen::Index chunk) {
+  HMT_DISPATCH(inverse_chunked, t, in, sink, o, chunk);
   return run_chunked(t, in, sink, o, chunk);
 }
 

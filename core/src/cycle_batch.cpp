@@ -1,4 +1,5 @@
 #include "hmt/cycle_batch.hpp"
+#include "hmt/detail/kernel_table.hpp"
 #include "hmt/engine_speed_plan.hpp"
 #include "hmt/quasi_static.hpp"
 
@@ -113,6 +114,7 @@ void CycleBatchOptions::validate() const {
 std::vector<SimulationResult<double>> simulate_batch(const std::vector<PowertrainSpec<double>>& machines,
                                                      const WorkCycle& cycle, const SimulationOptions& options,
                                                      const CycleBatchOptions& b) {
+  HMT_DISPATCH(simulate_batch, machines, cycle, options, b);
   b.validate();
   options.validate();
   cycle.validate();

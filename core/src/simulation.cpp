@@ -1,4 +1,5 @@
 #include "hmt/engine_speed_plan.hpp"
+#include "hmt/detail/kernel_table.hpp"
 #include "hmt/quasi_static.hpp"
 #include "hmt/simulation.hpp"
 
@@ -27,6 +28,7 @@ double series_bytes(const WorkCycle& cycle, const SimulationOptions& o) {
 }
 
 SimulationResult<double> simulate(const PowertrainSpec<double>& spec, const WorkCycle& cycle, const SimulationOptions& o) {
+  HMT_DISPATCH(simulate, spec, cycle, o);
   if (o.method == SimulationOptions::Method::quasi_static) return simulate_quasi_static(spec, cycle, o);
   spec.validate();
   const WorkCycle c = with_engine_plan(spec, cycle);

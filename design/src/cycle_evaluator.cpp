@@ -1,4 +1,5 @@
 #include "hmt/design/cycle_evaluator.hpp"
+#include "hmt/detail/kernel_table.hpp"
 
 #include <cmath>
 #include <stdexcept>
@@ -101,6 +102,7 @@ template <class T> Evaluation CycleEvaluator::judge(const std::array<T, kParamet
 }
 
 Evaluation CycleEvaluator::evaluate(const double* x, bool derivatives) const {
+  HMT_DISPATCH(cycle_evaluate, *this, x, derivatives);
   SimulationOptions o = c_.options;
   o.output_interval = 0.0;
   o.progress = nullptr;

@@ -1,4 +1,5 @@
 #include "hmt/design/evaluator.hpp"
+#include "hmt/detail/kernel_table.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -265,6 +266,7 @@ template <class T> void DutyEvaluator::run(const T* x, Evaluation* out, int m) c
 }
 
 Evaluation DutyEvaluator::evaluate(const double* x, bool derivatives) const {
+  HMT_DISPATCH(duty_evaluate, *this, x, derivatives);
   Evaluation e;
   if (!derivatives) run<double>(x, &e, 1);
   else {
@@ -280,6 +282,7 @@ Evaluation DutyEvaluator::evaluate(const double* x, bool derivatives) const {
 // each lane where the scalar loop stops), so neither the packing nor the thread count changes
 // a value; the values equal evaluate()'s to round-off.
 std::vector<Evaluation> DutyEvaluator::evaluate_batch(const double* x, int count, int threads) const {
+  HMT_DISPATCH(duty_evaluate_batch, *this, x, count, threads);
   std::vector<Evaluation> out(std::size_t(std::max(count, 0)));
   const int n = this->n();
   const std::size_t packets = (out.size() + kLanes - 1) / kLanes;

@@ -69,7 +69,7 @@ bool evaluate(const Transmission<double>& t, const InverseView& in, PointTable& 
 // (benchmarks/steady_state). Each thread runs its chunks in order, so a sink must be safe for
 // concurrent calls on distinct chunks (as writing rows it owns, or per-chunk partial sums);
 // the numbers are those of evaluate(), whatever the thread count or chunk size.
-// chunk: points per chunk, from kLanes to 2^24 (4096: 38 fields in 1.2 MB).
+// chunk: points per chunk, from 1 to 2^24 (4096: 38 fields in 1.2 MB).
 // Returns false when o.cancel stopped the evaluation (some chunks then never reached sink).
 using ChunkSink = std::function<void(const PointTable& part, Eigen::Index first, Eigen::Index count)>;
 bool evaluate_chunked(const Transmission<double>& t, const ForwardView& in, const ChunkSink& sink, const BatchOptions& o = {},
