@@ -38,6 +38,11 @@ class CMakeBuild(build_ext):
         target = pathlib.Path(self.get_ext_fullpath(ext.name))
         target.parent.mkdir(parents=True, exist_ok=True)
         shutil.copy2(built[-1], target)
+        # The kernel modules (hmt/kernel.hpp) beside it, where the module looks first.
+        kernels = target.parent / "hmtkit-kernels"
+        kernels.mkdir(exist_ok=True)
+        for module in sorted((build / "kernels").glob("libhmt_kernel_*.so")):
+            shutil.copy2(module, kernels / module.name)
 
 
 setup(

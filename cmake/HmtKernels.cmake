@@ -32,8 +32,9 @@ set(HMT_PRIVATE_INCLUDE_DIR "${PROJECT_BINARY_DIR}/generated/private")
 configure_file(${CMAKE_CURRENT_LIST_DIR}/kernel_build.hpp.in "${HMT_PRIVATE_INCLUDE_DIR}/hmt/kernel_build.hpp" @ONLY)
 
 # Makes `target` (a static library of hmtkit's sources) the `isa` variant of its original:
-# compiled for that instruction set, as module code, with Eigen as in the baseline so that
-# what crosses to the library is the same: 16-byte alignment (the same layout of every type)
+# compiled for that instruction set as module code, without contracted multiply-adds so that
+# its numbers are the baseline's bit for bit (FMA was worth 2-7 % of the AVX-512 batch), and
+# with Eigen as in the baseline so that what crosses to the library is the same: 16-byte alignment (the same layout of every type)
 # and glibc's malloc for its arrays (else Eigen over-allocates by hand for 32 or 64 bytes, and
 # an array the module grows, the library frees: a double free).
 function(hmt_kernel_variant target isa)

@@ -332,9 +332,8 @@ TEST_CASE("A batch streamed in chunks through a sink gives the numbers of evalua
 
 TEST_CASE("Every kernel this machine runs gives the numbers of the SSE2 kernel on every circuit and loss model", "[batch][kernel]") {
   // 10^5 random points per circuit and loss model, forward and inverse (near lockup among
-  // them), on each instruction set: bit for bit the SSE2 kernel's (no kernel contracts
-  // multiply-adds, and a lane is evaluated as the double would be), which is the scalar loop's
-  // to round-off.
+  // them), on each instruction set: bit for bit the SSE2 kernel's, and the scalar loop's on
+  // the first points (no kernel contracts multiply-adds, and a lane does what the double does).
   const KernelGuard guard;
   const std::vector<std::string> isas = kernel::available();
   REQUIRE(isas.front() == "sse2");
@@ -376,8 +375,8 @@ TEST_CASE("Every kernel this machine runs gives the numbers of the SSE2 kernel o
         require_same_columns(i, sse2_i, 0.0);
         evaluate(t, fwd_m, f_m);
         evaluate(t, inv_m, i_m);
-        require_same_columns(f_m, scalar_f, 1e-9);
-        require_same_columns(i_m, scalar_i, 1e-9);
+        require_same_columns(f_m, scalar_f, 0.0);
+        require_same_columns(i_m, scalar_i, 0.0);
       }
     }
   // A kernel this CPU or build lacks is refused by name.

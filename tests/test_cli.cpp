@@ -775,6 +775,49 @@ TEST_CASE("The same input and thread count give byte-identical CSV and JSON", "[
   CHECK(fit[0] == fit[1]);
 }
 
+TEST_CASE("Every kernel gives the files of the default one byte for byte from hmt steady and sweep and optimise and simulate", "[cli][kernel]") {
+  // HMT_ISA forces a kernel; no kernel contracts multiply-adds, so the numbers, and the files,
+  // are the same. (The cycle batch of a cycle-design sweep is the exception: its lockstep
+  // groups are as wide as the lanes, docs/library.md.)
+  const std::string dir = std::string(HMT_SOURCE_DIR) + "/problems/";
+  const auto files = [&](const std::string& env, const std::string& tag) {
+    const fs::path out = temp_dir() / ("kernel_" + tag);
+    fs::remove_all(out);
+    const std::string o = " --no-plot --quiet --threads 2 --out-dir " + out.string();
+    const Run v = hmt_env(env, "--version");
+    REQUIRE(v.code == 0);
+    REQUIRE(hmt_env(env, "steady " + dir + "output_coupled_speed_sweep.toml --format json" + o).code == 0);
+    REQUIRE(hmt_env(env, "sweep " + dir + "thesis_output_coupled_design.toml --method sobol --points 96 --seed 5" + o).code == 0);
+    const Run opt = hmt_env(env, "optimise " + dir + "thesis_output_coupled_design.toml --starts 2 --format json" + o);
+    REQUIRE(opt.code == 0);
+    nlohmann::json j = nlohmann::json::parse(opt.out);
+    j.erase("wall_s");
+    j.erase("evaluator_s");
+    REQUIRE(hmt_env(env, "simulate " + dir + "sort1_bus.toml" + o).code == 0);
+    return std::vector<std::string>{v.out, read(out / "output_coupled_speed_sweep.csv"), read(out / "output_coupled_speed_sweep.json"),
+                                    read(out / "thesis_output_coupled_design_sweep.csv"), j.dump(), read(out / "sort1_bus.csv")};
+  };
+  const std::vector<std::string> base = files("", "default");
+  int ran = 0;
+  for (const std::string isa : {"sse2", "avx2", "avx512"}) {
+    INFO("HMT_ISA=" << isa);
+    if (hmt_env("HMT_ISA=" + isa, "--version").code != 0) continue;  // this CPU cannot run it (said so, exit 2)
+    ++ran;
+    const std::vector<std::string> forced = files("HMT_ISA=" + isa, isa);
+    CHECK(forced[0].find("kernel: " + isa + " ") != std::string::npos);
+    for (std::size_t k = 1; k < base.size(); ++k) {
+      INFO("file " << k);
+      CHECK(forced[k].size() > 100);
+      CHECK(forced[k] == base[k]);
+    }
+  }
+  CHECK(ran >= 1);
+  // An unknown kernel: a one-line error and exit 2.
+  const Run bad = hmt_env("HMT_ISA=avx9", "--version");
+  CHECK(bad.code == 2);
+  CHECK(bad.out == "hmt: HMT_ISA = \"avx9\": must be sse2, avx2 or avx512\n");
+}
+
 // ---- hmt simulate ----
 
 namespace {

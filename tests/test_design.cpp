@@ -660,8 +660,9 @@ TEST_CASE("A duty that repeats a point: solved once, its constraint rows given t
 
 TEST_CASE("The design evaluations of every kernel this machine runs agree with the SSE2 scalar ones", "[design][kernel]") {
   // The lanes (evaluate_batch: designs in the SIMD lanes) and the gradients (Jets) on each
-  // instruction set, against the SSE2 kernel's: bit for bit (no kernel contracts
-  // multiply-adds); the lanes are the one-by-one evaluations to round-off.
+  // instruction set, against the SSE2 kernel's and the one-by-one evaluations: bit for bit (no
+  // kernel contracts multiply-adds, a lane does what the double does, and AVX-512 solves a
+  // duty's points in lanes where the narrower kernels solve them one by one).
   const test::KernelGuard guard;
   for (bool oc : {true, false}) {
     const DesignProblem p = make_problem(oc, {0, 1, 2, 3, 4, 5});
@@ -694,7 +695,7 @@ TEST_CASE("The design evaluations of every kernel this machine runs agree with t
         REQUIRE(b.solved == one[std::size_t(d)].solved);
         if (!b.solved) continue;
         CHECK(close(a.objective, b.objective, 0.0));
-        CHECK(close(a.objective, one[std::size_t(d)].objective, 1e-9));
+        CHECK(close(a.objective, one[std::size_t(d)].objective, 0.0));
         REQUIRE(a.g.size() == b.g.size());
         for (std::size_t j = 0; j < b.g.size(); ++j) CHECK(close(a.g[j], b.g[j], 0.0));
         const Evaluation j = ev.evaluate(&x[std::size_t(d * n)], true);

@@ -54,7 +54,8 @@ std::string directory_of(const std::string& file) {
 
 // Where this library's modules are: HMT_KERNEL_DIR, else hmtkit-kernels/ beside the binary
 // holding the library (a Python wheel), else the build tree's folder for a binary inside the
-// build tree, else the installed one.
+// build tree, else <libdir>/hmtkit of the prefix the binary is installed in (bin/ beside it,
+// wherever the prefix was moved), else the prefix the build was configured for.
 std::string module_path(std::string_view isa) {
   const std::string file = "libhmt_kernel_" + std::string(isa) + ".so";
   if (const char* d = std::getenv("HMT_KERNEL_DIR"); d && *d) return std::string(d) + "/" + file;
@@ -69,6 +70,8 @@ std::string module_path(std::string_view isa) {
   if (!self.empty() && access(beside.c_str(), R_OK) == 0) return beside;
   const std::string build = HMT_BUILD_DIR;
   if (!self.empty() && self.compare(0, build.size() + 1, build + "/") == 0) return std::string(HMT_KERNEL_BUILD_DIR) + "/" + file;
+  const std::string prefixed = directory_of(self) + "/../" HMT_KERNEL_INSTALL_LIBDIR "/hmtkit/" + file;
+  if (!self.empty() && access(prefixed.c_str(), R_OK) == 0) return prefixed;
   return std::string(HMT_KERNEL_INSTALL_DIR) + "/" + file;
 }
 

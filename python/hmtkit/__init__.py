@@ -41,6 +41,8 @@ from ._hmtkit import (  # noqa: F401
     Transmission,
     __version__,
     fit_map,
+    kernel,
+    kernel_description,
     lanes,
     load_cycle_problem,
     load_design_problem,

@@ -27,6 +27,7 @@
 #include "hmt/fitting/fit.hpp"
 #include "hmt/input_file.hpp"
 #include "hmt/io/cycle_run.hpp"
+#include "hmt/kernel.hpp"
 #include "hmt/io/design_problem.hpp"
 #include "hmt/io/problem.hpp"
 #include "hmt/io/steady_run.hpp"
@@ -456,7 +457,13 @@ PYBIND11_MODULE(_hmtkit, m) {
   m.doc() = "hmtkit: hydrostatic-mechanical power split transmissions (C++ core)";
   m.attr("__version__") = hmt::version;
   m.attr("native_build") = bool(HMT_NATIVE_BUILD);
-  m.attr("lanes") = kLanes;
+  // The kernel is chosen at import (hmt/kernel.hpp; HMT_ISA forces one): its lanes per packet.
+  m.attr("lanes") = hmt::kernel::lanes();
+  m.def(
+      "kernel", [] { return std::string(hmt::kernel::name()); },
+      "The instruction set the hot kernels run on: 'sse2', 'avx2' or 'avx512' (the widest this CPU runs and this "
+      "installation has; HMT_ISA=sse2|avx2|avx512 forces one).");
+  m.def("kernel_description", &hmt::kernel::describe, "The kernel in use, how it was chosen, and those passed over.");
 
   py::register_exception<io::ProblemError>(m, "ProblemError", PyExc_ValueError);
   py::register_exception<fitting::MapError>(m, "MapError", PyExc_ValueError);

@@ -122,3 +122,33 @@ def test_errors_are_python_exceptions_with_the_messages(problems, tmp_path):
         hmtkit.steady_forward(t, 200.0, 0.5, 1.0, "engine_torque", 400.0, threads=-1)
     with pytest.raises(ValueError, match="displacement"):
         t.pump_displacement_cm3 = float("nan")
+
+
+def test_the_kernel_is_named_and_forcing_another_gives_the_same_numbers(problems):
+    # hmtkit.kernel() names the instruction set in use; a process forced to the SSE2 kernel
+    # (HMT_ISA) solves the same points bit for bit.
+    import json
+    import subprocess
+    import sys
+
+    assert hmtkit.kernel() in ("sse2", "avx2", "avx512")
+    assert hmtkit.lanes == {"sse2": 2, "avx2": 4, "avx512": 8}[hmtkit.kernel()]
+    assert hmtkit.kernel() in hmtkit.kernel_description()
+    script = (
+        "import json, sys, numpy as np, hmtkit\n"
+        "p = hmtkit.load_steady_problem(sys.argv[1])\n"
+        "w = np.full(4001, 2000 * hmtkit.RPM); e1 = np.linspace(-0.9, 1.0, 4001)\n"
+        "r = hmtkit.steady_forward(p.transmission, w, e1, 1.0, 'output_torque', 800.0)\n"
+        "print(json.dumps({'kernel': hmtkit.kernel(), 'eta': [float(x).hex() for x in r['eta']]}))\n"
+    )
+    runs = {}
+    for isa in ("", "sse2"):
+        env = dict(os.environ, HMT_ISA=isa)
+        out = subprocess.run([sys.executable, "-c", script, str(problems / "output_coupled_speed_sweep.toml")], env=env,
+                             capture_output=True, text=True, check=True)
+        runs[isa] = json.loads(out.stdout)
+    assert runs["sse2"]["kernel"] == "sse2"
+    assert runs[""]["eta"] == runs["sse2"]["eta"]
+    bad = subprocess.run([sys.executable, "-c", "import hmtkit"], env=dict(os.environ, HMT_ISA="avx9"),
+                         capture_output=True, text=True)
+    assert bad.returncode != 0 and "avx9" in bad.stderr

@@ -9,9 +9,11 @@
 // library takes the widest this CPU runs and this installation has; HMT_ISA=sse2|avx2|avx512
 // forces one. The library's functions are unchanged: they forward to the module's copy.
 //
-// Results of the kernels agree to rounding (no FMA contraction: the code is built ISO C++,
-// -ffp-contract=off), except the cycle batch, whose lockstep groups are as wide as the lanes
-// (its step control is shared in a group; docs/library.md).
+// The kernels give the same numbers bit for bit: no kernel contracts multiply-adds
+// (-ffp-contract=off), and a lane does what the double does (a division is a division). The
+// exception is the cycle batch, whose lockstep groups are as wide as the lanes: its step
+// control is shared in a group, so its lanes agree with single runs, and with other kernels,
+// to the step control's tolerance (docs/library.md).
 #include <string>
 #include <string_view>
 #include <vector>

@@ -67,7 +67,9 @@ HMT_INLINE Lanes operator/(const Lanes& a, const Lanes& b) { return Lanes(a.v / 
 HMT_INLINE Lanes operator+(const Lanes& a, double b) { return Lanes(a.v + b); }
 HMT_INLINE Lanes operator-(const Lanes& a, double b) { return Lanes(a.v - b); }
 HMT_INLINE Lanes operator*(const Lanes& a, double b) { return Lanes(a.v * b); }
-HMT_INLINE Lanes operator/(const Lanes& a, double b) { return Lanes(a.v * (1.0 / b)); }  // b is a parameter
+// A true division, not a product with 1/b: a lane gives the double's number bit for bit, so
+// that the kernels of every width agree (hmt/kernel.hpp); it cost 3 % of the forward batch.
+HMT_INLINE Lanes operator/(const Lanes& a, double b) { return Lanes(a.v / b); }
 HMT_INLINE Lanes operator+(double a, const Lanes& b) { return Lanes(a + b.v); }
 HMT_INLINE Lanes operator-(double a, const Lanes& b) { return Lanes(a - b.v); }
 HMT_INLINE Lanes operator*(double a, const Lanes& b) { return Lanes(a * b.v); }
