@@ -27,6 +27,7 @@
 #include <string>
 #include <vector>
 
+#include "hmt/kernel.hpp"
 #include "hmt/cvode_reference.hpp"
 #include "hmt/cycle_batch.hpp"
 #include "hmt/design/cycle_evaluator.hpp"
@@ -102,7 +103,8 @@ int main(int argc, char** argv) {
   if (problems.empty()) return 2;
   bool ok = true;
 
-  std::printf("hmtkit cycle benchmark (TR-BDF2 at each problem's step; no time series)\n\n");
+  std::printf("hmtkit cycle benchmark (TR-BDF2 at each problem's step; no time series)\n");
+  std::printf("kernel: %s\n\n", hmt::kernel::describe().c_str());
   std::printf("1. one design, one core\n");
   std::printf("%-34s %9s %8s %9s %10s %12s %11s %10s\n", "problem", "cycle s", "step s", "steps", "wall s", "real time ×",
               "rhs/step", "jac/step");

@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "hmt/kernel.hpp"
 #include "hmt/fitting/fit.hpp"
 #include "hmt/hydrostatic_unit.hpp"
 #include "hmt/units.hpp"
@@ -46,6 +47,7 @@ int main(int argc, char** argv) {
     map.rows.push_back({i + 2, w, dp, eps, s.Q + 0.1 * units::lpm * noise(g), s.M + 0.3 * noise(g), eps * w * dp > 0});
   }
   std::printf("hmtkit fit benchmark: %d-point synthetic four-quadrant map (Pourmovahed truth, noise 0.1 L/min, 0.3 N·m)\n", n);
+  std::printf("kernel: %s\n", hmt::kernel::describe().c_str());
   std::printf("fit s: one fit (3 starts, 2 passes, covariance); +CV s: the same with 5-fold cross-validation\n\n");
   std::printf("%-18s %6s %9s %9s %8s %12s %12s %12s\n", "model", "coeffs", "fit s", "+CV s", "iters", "final cost",
               "rmse eta_t", "cv eta_t");

@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "hmt/kernel.hpp"
 #include "hmt/design/optimise.hpp"
 #include "hmt/io/design_problem.hpp"
 
@@ -52,6 +53,7 @@ int run(int argc, char** argv) {
       : check         ? std::vector<std::string>{"ipopt", "nlopt"}
             : std::vector<std::string>{"ipopt", "nlopt", "nlopt:LD_SLSQP", "nlopt:LD_MMA", "nlopt:LN_COBYLA", "nlopt:LN_BOBYQA", "nlopt:GN_ISRES"};
   std::printf("hmtkit optimise benchmark: each problem with its own starts and seed; wall time of the whole run\n");
+  std::printf("kernel: %s\n", hmt::kernel::describe().c_str());
   std::printf("(model s: of the wall time, inside the model; the rest is the solver's own work.\n"
               " tooth-count problems: relaxation plus six tooth pairs; evaluations and model time are the winning pair's run's)\n\n");
   std::printf("%-36s %-18s %-16s %12s %8s %8s %9s %9s\n", "problem", "solver", "status", "objective", "evals", "grads", "wall s",

@@ -19,6 +19,7 @@
 #include <string>
 #include <thread>
 
+#include "hmt/kernel.hpp"
 #include "hmt/batch.hpp"
 #include "hmt/parallel.hpp"
 #include "hmt/units.hpp"
@@ -124,7 +125,8 @@ int main(int argc, char** argv) {
     min_seconds = 0.0;
   }
   const int cores = resolve_threads(0);
-  std::printf("hmtkit steady-state batch benchmark: %d hardware threads, %d lanes of double per packet\n", cores, kLanes);
+  std::printf("hmtkit steady-state batch benchmark: %d hardware threads\n", cores);
+  std::printf("kernel: %s\n", hmt::kernel::describe().c_str());
   std::printf("loss model: Pourmovahed (published 107 cm3/rev set), thesis gear ratios; points per second, best of repeats\n\n");
   std::printf("%-29s %9s %14s %14s %14s %14s %8s %8s %10s %9s\n", "case", "N", "scalar loop", "batch 1 thr", "chunked 1 thr",
               std::string("batch " + std::to_string(cores) + " thr").c_str(), "x scalar", "x cores", "max rel", "unsolved");

@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "hmt/kernel.hpp"
 #include "hmt/design/sampling.hpp"
 #include "hmt/io/design_problem.hpp"
 
@@ -32,7 +33,8 @@ int main(int argc, char** argv) {
   }
   if (check) n = 64;
   bool ok = true;
-  std::printf("hmtkit sweep benchmark: %ld Sobol' designs per problem, exact model\n\n", n);
+  std::printf("hmtkit sweep benchmark: %ld Sobol' designs per problem, exact model\n", n);
+  std::printf("kernel: %s\n\n", hmt::kernel::describe().c_str());
   std::printf("%-40s %4s %8s %14s %14s %14s %10s\n", "problem", "free", "feasible", "scalar /s", "1 thread /s", "2 threads /s",
               "scaling");
   for (const char* name : {"thesis_output_coupled_design", "tractor_output_coupled_design", "city_bus_design", "tractor_two_range_design"}) {

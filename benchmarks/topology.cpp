@@ -24,6 +24,7 @@
 
 #include <fmt/format.h>
 
+#include "hmt/kernel.hpp"
 #include "hmt/design/layout_design.hpp"
 #include "hmt/io/design_problem.hpp"
 #include "hmt/io/topology_problem.hpp"
@@ -65,7 +66,8 @@ int main(int argc, char** argv) {
   }
   std::vector<double> ref(n), out(n);
   bool ok = true;
-  std::printf("hmtkit topology benchmark: %zu operating points of the thesis output-coupled circuit\n\n", n);
+  std::printf("hmtkit topology benchmark: %zu operating points of the thesis output-coupled circuit\n", n);
+  std::printf("kernel: %s\n\n", hmt::kernel::describe().c_str());
   std::printf("%-52s %16s %10s\n", "kinematics (output, pump and motor speeds)", "points per s", "time × k-form");
   auto t0 = Clock::now();
   for (std::size_t i = 0; i < n; ++i) {

@@ -171,7 +171,9 @@ int run_sweep(const SweepArgs& a) {
   const int n = vars.n_free();
   const std::int64_t total = plan->size();
   // A chunk is split over the ranks in blocks of whole lane groups, so that every design sits
-  // in the same group of kLanes as in one process (the cycle batch runs a group in lockstep).
+  // in the same group as in one process (the cycle batch runs a group of the kernel's lanes in
+  // lockstep): blocks of 8, the widest kernel's lanes and so a multiple of every kernel's.
+  constexpr std::int64_t kGroup = 8;
   const std::int64_t chunk = kChunk * ranks.size();
   std::vector<double> z(static_cast<std::size_t>(n)), x(static_cast<std::size_t>(chunk * n));
   const std::atomic<bool>* cancel = interrupt_flag();
@@ -180,7 +182,7 @@ int run_sweep(const SweepArgs& a) {
     if (ranks.any(cancel && cancel->load())) break;
     const std::int64_t m = std::min(chunk, total - done);
     const std::int64_t per = (m + ranks.size() - 1) / ranks.size();
-    const std::int64_t block = (per + kLanes - 1) / kLanes * kLanes;
+    const std::int64_t block = (per + kGroup - 1) / kGroup * kGroup;
     const std::int64_t b = std::min(m, ranks.rank() * block), e = std::min(m, b + block);
     for (std::int64_t i = b; i < e; ++i) {
       plan->point(done + i, z.data());

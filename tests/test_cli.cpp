@@ -818,6 +818,38 @@ TEST_CASE("Every kernel gives the files of the default one byte for byte from hm
   CHECK(bad.out == "hmt: HMT_ISA = \"avx9\": must be sse2, avx2 or avx512\n");
 }
 
+TEST_CASE("hmt optimise shares a layout lattice among processes for Ipopt and gives the result of one", "[cli][design][layout]") {
+  // Ipopt's runs go one at a time in a process (MUMPS keeps global state), so on two threads
+  // a layout search forks a second process for half the lattice: the same JSON, bit for bit.
+  const std::string src = read(std::string(HMT_SOURCE_DIR) + "/problems/tractor_four_range_design.toml");
+  // Three sun sizes each about the start's (27 lattice points), for a short test.
+  std::string small = src;
+  for (const auto& [name, range] : {std::pair<std::string, std::string>{"PG1", "min = 33, max = 45"}, {"PG2", "min = 45, max = 57"},
+                                    {"PG3", "min = 21, max = 33"}}) {
+    const std::string from = "name = \"planetary." + name + ".z_sun\", min = 21, max = 81";
+    const std::size_t at = small.find(from);
+    REQUIRE(at != std::string::npos);
+    small.replace(at, from.size(), "name = \"planetary." + name + ".z_sun\", " + range);
+  }
+  const fs::path f = write("four_range_small.toml", small);
+  nlohmann::json j[2];
+  for (int t = 1; t <= 2; ++t) {
+    const fs::path out = temp_dir() / ("layout_procs_" + std::to_string(t));
+    const Run r = hmt("optimise " + f.string() + " --solver ipopt --threads " + std::to_string(t) +
+                      " --format json --no-plot --quiet --out-dir " + out.string());
+    INFO(r.out);
+    REQUIRE(r.code == 0);
+    j[t - 1] = nlohmann::json::parse(read(out / "four_range_small_optimum.json"));
+    j[t - 1].erase("wall_s");
+    j[t - 1].erase("evaluator_s");
+    j[t - 1]["search"].erase("wall_s");
+    j[t - 1]["search"].erase("threads");
+  }
+  CHECK(j[0]["search"]["combinations"].get<int>() >= 4);
+  CHECK(j[0] == j[1]);
+  CHECK(j[0]["status"] == "success");
+}
+
 // ---- hmt simulate ----
 
 namespace {

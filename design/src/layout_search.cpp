@@ -12,6 +12,7 @@
 
 #include "hmt/design/layout_design.hpp"
 #include "hmt/parallel.hpp"
+#include "process_share.hpp"
 #include "wire.hpp"
 
 namespace hmt::design {
@@ -20,6 +21,25 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 }  // namespace
 
 LayoutSearchResult layout_search(const LayoutDesignProblem& p, const SolverSpec& spec, int threads, int keep) {
+  // Ipopt's linear solver (MUMPS) keeps global state, so its runs go one at a time in a
+  // process: with more threads than one, and not already shared among MPI ranks, the lattice
+  // is shared among as many processes (the result is that of one process, bit for bit).
+  if (spec.solver.kind == SolverKind::ipopt && threads > 1 && !spec.share.shared() &&
+      std::any_of(p.vars.begin(), p.vars.end(), [](const LayoutVariable& v) { return v.integer; })) {
+    ProcessShare processes(threads);
+    SolverSpec s = spec;
+    s.share = processes.share();
+    if (processes.worker()) {
+      s.progress = nullptr;
+      try {
+        (void)layout_search(p, s, 1, keep);
+      } catch (const std::exception& e) {
+        processes.finish(std::string("worker process: ") + e.what());
+      }
+      processes.finish();
+    }
+    return layout_search(p, s, 1, keep);
+  }
   const auto t0 = std::chrono::steady_clock::now();
   LayoutSearchResult res;
   std::vector<int> ints;

@@ -340,13 +340,12 @@ std::string ipopt_status_name(Ipopt::ApplicationReturnStatus st) {
   return fmt::format("Ipopt status {}", int(st));
 }
 
-// One IpoptApplication a thread, its fixed options set and initialised once: creating one
-// registers and parses Ipopt's few hundred options (string compares, allocations) — 7 % of a
-// layout search's thousands of small runs. The options that vary are set per run. (Ipopt runs
-// one at a time: MUMPS keeps global state.)
+// A new IpoptApplication a run. One kept a thread and reused saved the registration of Ipopt's
+// few hundred options (7 % of a layout search's thousands of small runs), but a run then
+// depended on the runs before it in the process: a layout lattice shared among two processes
+// counted 88 more evaluations of 2.45 million than in one. (Ipopt runs one at a time in a
+// process: MUMPS keeps global state.)
 Ipopt::SmartPtr<Ipopt::IpoptApplication> ipopt_application() {
-  thread_local Ipopt::SmartPtr<Ipopt::IpoptApplication> app;
-  if (Ipopt::IsValid(app)) return app;
   Ipopt::SmartPtr<Ipopt::IpoptApplication> a = IpoptApplicationFactory();
   auto o = a->Options();
   o->SetIntegerValue("print_level", 0);
@@ -373,8 +372,7 @@ Ipopt::SmartPtr<Ipopt::IpoptApplication> ipopt_application() {
   o->SetNumericValue("constr_viol_tol", 1e-8);
   o->SetNumericValue("acceptable_tol", 1e-6);
   if (a->Initialize() != Ipopt::Solve_Succeeded) return nullptr;
-  app = a;
-  return app;
+  return a;
 }
 
 // Ipopt with second derivatives by differences where the evaluator says gradients are cheap
