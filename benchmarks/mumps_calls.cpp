@@ -5,7 +5,7 @@
 //   LD_PRELOAD=build/benchmarks/libmumps_calls.so build/benchmarks/optimise --solver ipopt --no-rates
 //
 // With the benchmark's `model s` column this splits a design solve into the model, MUMPS and
-// Ipopt's own work (docs/benchmarks/optimise-xeon-2core-stop22.txt). Linux (dlsym RTLD_NEXT).
+// Ipopt's own work (docs/benchmarks/optimise-xeon-avx512-2core.txt). Linux (dlsym RTLD_NEXT).
 #include <dlfcn.h>
 
 #include <chrono>

@@ -7,7 +7,7 @@ hmt_precompile(hmt_design <vector> <string> <Eigen/Core> <ceres/jet.h> <fmt/form
 # The Jet arithmetic of the design gradients (ceres::Jet's Eigen expressions) inlined: GCC
 # otherwise leaves Eigen's assignment loops as calls, one per Jet operation, in the kernels'
 # large functions; forced, the gradient evaluations run 10-18 % faster and these two files
-# compile faster (docs/benchmarks/optimise-epyc-2core-stop19.txt). The macro differs from the
+# compile faster (docs/benchmarks/optimise-epyc-2core-stop19.txt at 6b9e496). The macro differs from the
 # precompiled header's, so these files go without it.
 set_source_files_properties(src/jet.cpp src/evaluator.cpp PROPERTIES SKIP_PRECOMPILE_HEADERS ON
   COMPILE_DEFINITIONS "EIGEN_STRONG_INLINE=__attribute__((always_inline)) inline")

@@ -28,6 +28,16 @@ ForwardBatch random_forward(Rng& r, Eigen::Index n, Load load) {
   return b;
 }
 
+// An output-torque inverse batch of n points, its columns sized (to be filled).
+InverseBatch inverse_batch(Eigen::Index n) {
+  InverseBatch b;
+  b.load = Load::output_torque;
+  b.omega_e.resize(n);
+  b.omega_o.resize(n);
+  b.target.resize(n);
+  return b;
+}
+
 void require_same(const PointTable& a, const PointTable& b, double tol) {
   for_each_field(
       [&](const char* name, const Eigen::ArrayXd& x, const Eigen::ArrayXd& y) {
@@ -221,11 +231,7 @@ TEST_CASE("The inverse batch near lockup, its slow lanes resumed together, equal
   REQUIRE(lock > 0);
   // 1001 points (a tail packet), and 32 003 (streamed: packets with queued lanes staged until those are done).
   for (const Eigen::Index n : {Eigen::Index(1001), Eigen::Index(32003)}) {
-    InverseBatch in;
-    in.load = Load::output_torque;
-    in.omega_e.resize(n);
-    in.omega_o.resize(n);
-    in.target.resize(n);
+    InverseBatch in = inverse_batch(n);
     for (Eigen::Index i = 0; i < n; ++i) {
       in.omega_e[i] = r.uniform(1400, 2200) * units::rpm;
       in.omega_o[i] = r.uniform(0.95, 1.05) * lock * in.omega_e[i];
@@ -344,11 +350,7 @@ TEST_CASE("Every kernel this machine runs gives the numbers of the SSE2 kernel o
       Rng r(7000 + 10 * int(kind) + oc);
       const Transmission<double> t = random_transmission(r, oc, kind, true);
       const ForwardBatch fwd = random_forward(r, n, Load::output_torque);
-      InverseBatch inv;
-      inv.load = Load::output_torque;
-      inv.omega_e.resize(n);
-      inv.omega_o.resize(n);
-      inv.target.resize(n);
+      InverseBatch inv = inverse_batch(n);
       for (Eigen::Index i = 0; i < n; ++i) {
         inv.omega_e[i] = r.uniform(100, 250);
         inv.omega_o[i] = r.uniform(2.0, 200.0);

@@ -352,13 +352,13 @@ Ipopt::SmartPtr<Ipopt::IpoptApplication> ipopt_application() {
   o->SetStringValue("sb", "yes");
   // Monotone barrier from μ = 0.01 (Ipopt's default start is 0.1): the starts lie inside the
   // box, and on the shipped problems this takes 40 % less wall time than the adaptive rule
-  // (docs/benchmarks/optimise-epyc-2core-stop18.txt).
+  // (docs/benchmarks/optimise-epyc-2core-stop18.txt at 6b9e496).
   o->SetStringValue("mu_strategy", "monotone");
   o->SetNumericValue("mu_init", 0.01);
   // MUMPS for a KKT system of a few hundred rows: its default workspace (ten times its
   // estimate) is allocated and faulted in at every factorisation, and its automatic ordering
   // costs more than AMD saves here: 25-30 % of the wall time on the shipped problems
-  // (docs/benchmarks/optimise-epyc-2core-stop19.txt). Ipopt enlarges the workspace itself
+  // (docs/benchmarks/optimise-epyc-2core-stop19.txt at 6b9e496). Ipopt enlarges the workspace itself
   // when MUMPS asks for more.
   o->SetIntegerValue("mumps_mem_percent", 10);
   o->SetIntegerValue("mumps_pivot_order", 0);
@@ -367,7 +367,7 @@ Ipopt::SmartPtr<Ipopt::IpoptApplication> ipopt_application() {
   // computing the memory its save/restore feature would need (MUMPS 5.5 does so whatever the
   // caller asks), and on these KKT systems that and the extra solve were a sixth of the wall
   // time. Same optima, 15-23 % less wall time on every shipped problem
-  // (docs/benchmarks/optimise-xeon-2core-stop21.txt).
+  // (docs/benchmarks/optimise-xeon-2core-stop21.txt at 6b9e496).
   o->SetIntegerValue("min_refinement_steps", 0);
   o->SetNumericValue("constr_viol_tol", 1e-8);
   o->SetNumericValue("acceptable_tol", 1e-6);

@@ -518,7 +518,7 @@ template <class P> struct Transmission {
 // The models are bound at run time (AnyBound): one kernel per circuit, not one per circuit
 // and pair of bound kinds (nine), at the cost of a predicted branch per loss evaluation —
 // measured no slower, batch and Jets alike, and saving most of the compile time of every
-// solving translation unit (docs/benchmarks/steady_state-native-xeon-2core-stop20.txt).
+// solving translation unit (docs/benchmarks/steady_state-native-xeon-2core-stop20.txt at 6b9e496).
 template <class Circuit, class P, class F>
 decltype(auto) with_circuit_kernel(const Circuit& circuit, const HydrostaticUnit<P>& unit_1, const HydrostaticUnit<P>& unit_2,
                                    const Fluid<P>& fluid, const Limits<P>& limits, const SolverOptions& o, F&& f) {
