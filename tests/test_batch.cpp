@@ -342,7 +342,7 @@ TEST_CASE("Every kernel this machine runs gives the numbers of the SSE2 kernel o
   // the first points (no kernel contracts multiply-adds, and a lane does what the double does).
   const KernelGuard guard;
   const std::vector<std::string> isas = kernel::available();
-  REQUIRE(isas.front() == "sse2");
+  REQUIRE(!isas.empty());  // the built-in kernel first: SSE2 ("native" in a native build)
   const Eigen::Index n = kSanitized ? 4000 : 100000;
   for (const bool oc : {true, false})
     for (const LossKind kind : {LossKind::lossless, LossKind::constant, LossKind::pourmovahed, LossKind::schloesser,
@@ -369,7 +369,7 @@ TEST_CASE("Every kernel this machine runs gives the numbers of the SSE2 kernel o
         PointTable f, i, f_m, i_m;
         evaluate(t, fwd, f);
         evaluate(t, inv, i);
-        if (isa == "sse2") {
+        if (isa == isas.front()) {
           sse2_f = f;
           sse2_i = i;
         }

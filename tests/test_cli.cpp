@@ -799,7 +799,7 @@ TEST_CASE("Every kernel gives the files of the default one byte for byte from hm
   };
   const std::vector<std::string> base = files("", "default");
   int ran = 0;
-  for (const std::string isa : {"sse2", "avx2", "avx512"}) {
+  for (const std::string isa : {"sse2", "avx2", "avx512", "native"}) {
     INFO("HMT_ISA=" << isa);
     if (hmt_env("HMT_ISA=" + isa, "--version").code != 0) continue;  // this CPU cannot run it (said so, exit 2)
     ++ran;
@@ -815,7 +815,8 @@ TEST_CASE("Every kernel gives the files of the default one byte for byte from hm
   // An unknown kernel: a one-line error and exit 2.
   const Run bad = hmt_env("HMT_ISA=avx9", "--version");
   CHECK(bad.code == 2);
-  CHECK(bad.out == "hmt: HMT_ISA = \"avx9\": must be sse2, avx2 or avx512\n");
+  CHECK(bad.out.rfind("hmt: HMT_ISA = \"avx9\": must be ", 0) == 0);
+  CHECK(std::count(bad.out.begin(), bad.out.end(), '\n') == 1);
 }
 
 TEST_CASE("hmt optimise shares a layout lattice among processes for Ipopt and gives the result of one", "[cli][design][layout]") {

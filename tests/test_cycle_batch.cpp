@@ -118,7 +118,7 @@ TEST_CASE("The cycle runs of every kernel this machine runs agree with the SSE2 
     const std::vector<PowertrainSpec<double>> m = designs(true, 11);
     const WorkCycle c = short_cycle(trace);
     const SimulationOptions o = test::options(0.01);
-    kernel::select("sse2");
+    kernel::select(kernel::available().front());
     std::vector<SimulationResult<double>> ref;
     for (const auto& machine : m) ref.push_back(simulate(machine, c, o));
     for (const std::string& isa : kernel::available()) {

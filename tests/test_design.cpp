@@ -674,7 +674,7 @@ TEST_CASE("The design evaluations of every kernel this machine runs agree with t
       const std::vector<double> xd = random_point(r, p.space);
       x.insert(x.end(), xd.begin(), xd.end());
     }
-    kernel::select("sse2");
+    kernel::select(kernel::available().front());
     std::vector<Evaluation> one, grad;
     const std::vector<Evaluation> ref = ev.evaluate_batch(x.data(), count, 2);
     for (int d = 0; d < count; ++d) {

@@ -17,7 +17,16 @@ namespace {
 
 using detail::Table;
 
-constexpr const char* kIsas[] = {"sse2", "avx2", "avx512"};
+// The kernel built into the library: SSE2 in the default build; in a -march=native build
+// (HMT_NATIVE, no modules) this machine's, named "native".
+#if defined(__AVX__)
+constexpr const char* kBuiltIn = "native";
+#else
+constexpr const char* kBuiltIn = "sse2";
+#endif
+constexpr const char* kIsas[] = {kBuiltIn, "avx2", "avx512"};
+
+int lanes_of(std::string_view isa) { return isa == "avx512" ? 8 : isa == "avx2" ? 4 : isa == kBuiltIn ? kLanes : 2; }
 
 bool known(std::string_view isa) {
   for (const char* k : kIsas)
@@ -28,7 +37,7 @@ bool known(std::string_view isa) {
 // What the module of each ISA is compiled for (-march=x86-64-v3 and -v4).
 bool cpu_runs(std::string_view isa) {
   __builtin_cpu_init();
-  if (isa == "sse2") return true;
+  if (isa == kBuiltIn) return true;
   const bool v3 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma") && __builtin_cpu_supports("bmi2");
   if (isa == "avx2") return v3;
   return v3 && __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq") &&
@@ -44,7 +53,7 @@ bool built_with(std::string_view isa) {
     if (end == std::string_view::npos) break;
     list.remove_prefix(end + 1);
   }
-  return isa == "sse2";
+  return isa == kBuiltIn;
 }
 
 std::string directory_of(const std::string& file) {
@@ -77,7 +86,7 @@ std::string module_path(std::string_view isa) {
 
 struct Choice {
   const Table* table = nullptr;
-  std::string isa = "sse2";
+  std::string isa = kBuiltIn;
   std::string how;  // how it was chosen, and what could not be used
 };
 
@@ -102,11 +111,11 @@ const Table* load(std::string_view isa, std::string& error) {
 
 Choice choose(std::string_view isa, bool forced) {
   Choice c;
-  if (!known(isa)) throw std::runtime_error("HMT_ISA = \"" + std::string(isa) + "\": must be sse2, avx2 or avx512");
+  if (!known(isa)) throw std::runtime_error("HMT_ISA = \"" + std::string(isa) + "\": must be " + std::string(kBuiltIn) + ", avx2 or avx512");
   if (!cpu_runs(isa)) throw std::runtime_error("kernel " + std::string(isa) + ": this CPU cannot run it");
   if (!built_with(isa)) throw std::runtime_error("kernel " + std::string(isa) + ": this build has no module for it");
   c.isa = std::string(isa);
-  if (isa != "sse2") {
+  if (isa != kBuiltIn) {
     std::string error;
     c.table = load(isa, error);
     if (!c.table) throw std::runtime_error(error);
@@ -170,23 +179,22 @@ std::string_view name() {
   std::lock_guard lock(g_mutex);
   for (const char* k : kIsas)
     if (g_choice.isa == k) return k;
-  return "sse2";
+  return kBuiltIn;
 }
 
 int lanes() {
-  const std::string_view n = name();
-  return n == "avx512" ? 8 : n == "avx2" ? 4 : 2;
+  return lanes_of(name());
 }
 
 std::string describe() {
   init();
   std::lock_guard lock(g_mutex);
-  return g_choice.isa + " (" + std::to_string(g_choice.isa == "avx512" ? 8 : g_choice.isa == "avx2" ? 4 : 2) +
+  return g_choice.isa + " (" + std::to_string(lanes_of(g_choice.isa)) +
          " lanes; " + g_choice.how + ")";
 }
 
 std::vector<std::string> available() {
-  std::vector<std::string> r{"sse2"};
+  std::vector<std::string> r{kBuiltIn};
   for (const char* isa : {"avx2", "avx512"}) {
     if (!cpu_runs(isa) || !built_with(isa)) continue;
     std::string error;

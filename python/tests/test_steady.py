@@ -131,7 +131,9 @@ def test_the_kernel_is_named_and_forcing_another_gives_the_same_numbers(problems
     import subprocess
     import sys
 
-    assert hmtkit.kernel() in ("sse2", "avx2", "avx512")
+    assert hmtkit.kernel() in ("sse2", "avx2", "avx512", "native")
+    if hmtkit.native_build:
+        pytest.skip("a native build has its one kernel")
     assert hmtkit.lanes == {"sse2": 2, "avx2": 4, "avx512": 8}[hmtkit.kernel()]
     assert hmtkit.kernel() in hmtkit.kernel_description()
     script = (

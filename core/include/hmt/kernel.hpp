@@ -20,13 +20,14 @@
 
 namespace hmt::kernel {
 
-// The kernel in use: "sse2", "avx2" or "avx512".
+// The kernel in use: "sse2", "avx2" or "avx512" ("native" in a -march=native build, which has
+// that one kernel and no modules).
 std::string_view name();
-// Its lanes of double per SIMD value (2, 4, 8).
+// Its lanes of double per SIMD value (2, 4, 8; a native build's own).
 int lanes();
 // One line: the kernel in use, how it was chosen, and those this machine could not use.
 std::string describe();
-// The kernels this CPU can run and this installation has, narrowest first ("sse2" always).
+// The kernels this CPU can run and this installation has, the built-in one first ("sse2").
 std::vector<std::string> available();
 // Uses `isa` from now on (for MPI ranks following rank 0, and for tests that compare kernels;
 // call it while no kernel runs). Throws std::runtime_error naming it when the CPU cannot run
