@@ -170,9 +170,9 @@ int run_sweep(const SweepArgs& a) {
   if (ranks.root()) f.open(csv_path, std::ios::app);
   const int n = vars.n_free();
   const std::int64_t total = plan->size();
-  // A chunk is split over the ranks in blocks of whole lane groups, so that every design sits
-  // in the same group as in one process (the cycle batch runs a group of the kernel's lanes in
-  // lockstep): blocks of 8, the widest kernel's lanes and so a multiple of every kernel's.
+  // A chunk is split over the ranks in blocks of whole lane groups (8, the widest kernel's
+  // lanes and a multiple of every kernel's), so that every design sits in the same group as in
+  // one process (a lane's result does not depend on its group, but the packing stays one).
   constexpr std::int64_t kGroup = 8;
   const std::int64_t chunk = kChunk * ranks.size();
   std::vector<double> z(static_cast<std::size_t>(n)), x(static_cast<std::size_t>(chunk * n));

@@ -776,9 +776,9 @@ TEST_CASE("The same input and thread count give byte-identical CSV and JSON", "[
 }
 
 TEST_CASE("Every kernel gives the files of the default one byte for byte from hmt steady and sweep and optimise and simulate", "[cli][kernel]") {
-  // HMT_ISA forces a kernel; no kernel contracts multiply-adds, so the numbers, and the files,
-  // are the same. (The cycle batch of a cycle-design sweep is the exception: its lockstep
-  // groups are as wide as the lanes, docs/library.md.)
+  // HMT_ISA forces a kernel; no kernel contracts multiply-adds and a lane equals the scalar
+  // path, so the numbers, and the files, are the same: duty and cycle designs swept in lanes
+  // of each width among them.
   const std::string dir = std::string(HMT_SOURCE_DIR) + "/problems/";
   const auto files = [&](const std::string& env, const std::string& tag) {
     const fs::path out = temp_dir() / ("kernel_" + tag);
@@ -794,8 +794,10 @@ TEST_CASE("Every kernel gives the files of the default one byte for byte from hm
     j.erase("wall_s");
     j.erase("evaluator_s");
     REQUIRE(hmt_env(env, "simulate " + dir + "sort1_bus.toml" + o).code == 0);
+    REQUIRE(hmt_env(env, "sweep " + dir + "wheel_loader_cycle_design.toml --method sobol --points 20 --seed 2" + o).code == 0);
     return std::vector<std::string>{v.out, read(out / "output_coupled_speed_sweep.csv"), read(out / "output_coupled_speed_sweep.json"),
-                                    read(out / "thesis_output_coupled_design_sweep.csv"), j.dump(), read(out / "sort1_bus.csv")};
+                                    read(out / "thesis_output_coupled_design_sweep.csv"), j.dump(), read(out / "sort1_bus.csv"),
+                                    read(out / "wheel_loader_cycle_design_sweep.csv")};
   };
   const std::vector<std::string> base = files("", "default");
   int ran = 0;

@@ -54,7 +54,7 @@ void require_equal(const SimulationResult<double>& a, const SimulationResult<dou
 
 }  // namespace
 
-TEST_CASE("Cycle batch lanes equal single runs to round-off", "[dynamics][batch]") {
+TEST_CASE("Cycle batch lanes equal single runs bit for bit", "[dynamics][batch]") {
   const bool oc = GENERATE(true, false);
   const bool trace = GENERATE(false, true);
   if (!oc && trace) return;  // the input-coupled thesis machine cannot hold standstill (ε_1 = −2 at ε_2 = 1)
@@ -67,7 +67,7 @@ TEST_CASE("Cycle batch lanes equal single runs to round-off", "[dynamics][batch]
     INFO("design " << i);
     const SimulationResult<double> single = simulate(m[i], c, o);
     REQUIRE(single.ok());
-    require_equal(batch[i], single, 1e-9);
+    require_equal(batch[i], single, 0.0);
   }
   // The designs differ: the lanes did not all run one design.
   CHECK(batch[0].totals.E[energy::engine] != batch[7].totals.E[energy::engine]);
@@ -93,8 +93,8 @@ TEST_CASE("Machines that differ beyond the transmission run alone, with the same
   const WorkCycle c = short_cycle(false);
   const SimulationOptions o = test::options(0.01);
   const auto batch = simulate_batch(m, c, o);
-  // The unpackable group equals single runs exactly; the other groups run in lanes (to round-off).
-  for (std::size_t i = 0; i < m.size(); ++i) require_equal(batch[i], simulate(m[i], c, o), i < std::size_t(kLanes) ? 0.0 : 1e-9);
+  // The unpackable group runs one by one; the other groups in lanes: every run equals its single run.
+  for (std::size_t i = 0; i < m.size(); ++i) require_equal(batch[i], simulate(m[i], c, o), 0.0);
   CHECK(batch[1].totals.E[energy::engine] != batch[0].totals.E[energy::engine]);
 }
 
@@ -108,11 +108,9 @@ TEST_CASE("Cycle batch input errors name the machine", "[dynamics][batch]") {
 }
 
 TEST_CASE("The cycle runs of every kernel this machine runs agree with the SSE2 ones", "[dynamics][batch][kernel]") {
-  // Single runs, and the lanes of the cycle batch, on each instruction set against the SSE2
-  // single runs. A single run is the same bit for bit (no kernel contracts multiply-adds);
-  // the batch runs its lanes' groups in lockstep with a step control shared in the group, and
-  // groups are as wide as the kernel's lanes, so it agrees to the step control's tolerance
-  // (1e-9), as the lanes of one kernel do with its single runs.
+  // Single runs, and the lanes of the cycle batch (groups as wide as the kernel's lanes), on
+  // each instruction set against the built-in kernel's single runs: bit for bit (no kernel
+  // contracts multiply-adds, and a lane equals its single run).
   const test::KernelGuard guard;
   for (const bool trace : {false, true}) {
     const std::vector<PowertrainSpec<double>> m = designs(true, 11);
@@ -128,7 +126,7 @@ TEST_CASE("The cycle runs of every kernel this machine runs agree with the SSE2 
       for (std::size_t i = 0; i < m.size(); ++i) {
         INFO("design " << i);
         require_equal(simulate(m[i], c, o), ref[i], 0.0);
-        require_equal(batch[i], ref[i], 1e-9);
+        require_equal(batch[i], ref[i], 0.0);
       }
     }
   }

@@ -79,9 +79,9 @@ TEST_CASE("Cycle evaluator: the batch equals single evaluations and does not dep
     const design::Evaluation one = ev.evaluate(xs.data() + d * n, false);
     REQUIRE(b1[d].solved == one.solved);
     if (!one.solved) continue;
-    CHECK(std::abs(b1[d].objective - one.objective) <= 1e-9 * std::abs(one.objective));
+    CHECK(std::abs(b1[d].objective - one.objective) <= 0.0);
     REQUIRE(b1[d].g.size() == one.g.size());
-    for (std::size_t j = 0; j < one.g.size(); ++j) CHECK(std::abs(b1[d].g[j] - one.g[j]) <= 1e-8);
+    for (std::size_t j = 0; j < one.g.size(); ++j) CHECK(std::abs(b1[d].g[j] - one.g[j]) <= 0.0);
     CHECK(b2[d].objective == b1[d].objective);
   }
 }

@@ -10,10 +10,9 @@
 // forces one. The library's functions are unchanged: they forward to the module's copy.
 //
 // The kernels give the same numbers bit for bit: no kernel contracts multiply-adds
-// (-ffp-contract=off), and a lane does what the double does (a division is a division). The
-// exception is the cycle batch, whose lockstep groups are as wide as the lanes: its step
-// control is shared in a group, so its lanes agree with single runs, and with other kernels,
-// to the step control's tolerance (docs/library.md).
+// (-ffp-contract=off), and a lane does what the double does (a division is a division; a
+// finished Newton lane is frozen; a cycle lane takes half steps only where it failed itself),
+// so that lanes of any width equal the scalar path (docs/library.md).
 #include <string>
 #include <string_view>
 #include <vector>
