@@ -128,8 +128,9 @@ int main(int argc, char** argv) {
   std::printf("hmtkit steady-state batch benchmark: %d hardware threads\n", cores);
   std::printf("kernel: %s\n", hmt::kernel::describe().c_str());
   std::printf("loss model: Pourmovahed (published 107 cm3/rev set), thesis gear ratios; points per second, best of repeats\n\n");
-  std::printf("%-29s %9s %14s %14s %14s %14s %8s %8s %10s %9s\n", "case", "N", "scalar loop", "batch 1 thr", "chunked 1 thr",
-              std::string("batch " + std::to_string(cores) + " thr").c_str(), "x scalar", "x cores", "max rel", "unsolved");
+  std::printf("%-29s %9s %14s %14s %14s %14s %14s %8s %8s %10s %9s\n", "case", "N", "scalar loop", "batch 1 thr", "chunked 1 thr",
+              "4 cols 1 thr", std::string("batch " + std::to_string(cores) + " thr").c_str(), "x scalar", "x cores", "max rel",
+              "unsolved");
   bool ok = true;
   struct Case {
     bool oc, inverse, near_lockup;
@@ -159,11 +160,17 @@ int main(int argc, char** argv) {
         const ForwardView fv{in.fwd.load, n, in.fwd.omega_e.data(), in.fwd.eps_1.data(), in.fwd.eps_2.data(), in.fwd.target.data()};
         const InverseView iv{in.inv.load, n, in.inv.omega_e.data(), in.inv.omega_o.data(), in.inv.target.data()};
         const double tc = best_time([&] { inverse ? evaluate_chunked(t, iv, reduce, o1) : evaluate_chunked(t, fv, reduce, o1); }, min_seconds);
+        // The whole table of four columns (BatchOptions::columns): what a caller who keeps
+        // only the efficiency, the loss, the pressure and the status writes.
+        PointTable four;
+        BatchOptions o4 = o1;
+        o4.columns = Columns::of({"eta", "P_loss", "dp", "status"});
+        const double t4 = best_time([&] { inverse ? evaluate(t, in.inv, four, o4) : evaluate(t, in.fwd, four, o4); }, min_seconds);
         const Check c1 = compare(one, scalar), ca = compare(all, one);
         const std::string name =
             std::string(oc ? "output" : "input") + " coupled " + (inverse ? "inverse" : "forward") + (cs.near_lockup ? " lockup" : "");
-        std::printf("%-29s %9ld %12.3g/s %12.3g/s %12.3g/s %12.3g/s %8.1f %8.2f %10.1e %9ld\n", name.c_str(), n, n / ts, n / t1, n / tc,
-                    n / ta, ts / t1, t1 / ta, std::max(c1.max_rel, ca.max_rel), c1.unsolved);
+        std::printf("%-29s %9ld %12.3g/s %12.3g/s %12.3g/s %12.3g/s %12.3g/s %8.1f %8.2f %10.1e %9ld\n", name.c_str(), n, n / ts,
+                    n / t1, n / tc, n / t4, n / ta, ts / t1, t1 / ta, std::max(c1.max_rel, ca.max_rel), c1.unsolved);
         std::fflush(stdout);
         // Just above lockup at 800-900 N·m about 1 % of the points do not converge (scalar and
         // batch alike: compare() fails on any difference in which points have numbers).

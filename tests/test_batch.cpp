@@ -384,3 +384,40 @@ TEST_CASE("Every kernel this machine runs gives the numbers of the SSE2 kernel o
   // A kernel this CPU or build lacks is refused by name.
   CHECK_THROWS_WITH(kernel::select("avx9"), Catch::Contains("avx9"));
 }
+
+TEST_CASE("A batch writes only the columns asked for and their numbers are those of the whole table", "[batch]") {
+  Rng r(950);
+  const Transmission<double> t = random_transmission(r, true, LossKind::pourmovahed, true);
+  const Eigen::Index n = 5003;
+  const ForwardBatch fwd = random_forward(r, n, Load::output_torque);
+  PointTable whole, some, chunked;
+  evaluate(t, fwd, whole);
+  BatchOptions o;
+  o.columns = Columns::of({"eta", "P_loss", "status", "dp"});
+  CHECK(o.columns.count() == 4);
+  evaluate(t, fwd, some, o);
+  CHECK(some.eta.size() == n);
+  CHECK(some.P_loss.size() == n);
+  CHECK(some.M_e.size() == 0);
+  CHECK(some.iterations.size() == 0);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    INFO("row " << i);
+    for (const auto& [a, b] : {std::pair{some.eta[i], whole.eta[i]}, {some.P_loss[i], whole.P_loss[i]}, {some.dp[i], whole.dp[i]},
+                               {some.status[i], whole.status[i]}})
+      CHECK(((std::isnan(a) && std::isnan(b)) || a == b));
+  }
+  // Chunked: the sink's table holds the same columns alone.
+  resize(chunked, n, o.columns);
+  std::atomic<bool> extra{false};
+  const ForwardView fv{fwd.load, n, fwd.omega_e.data(), fwd.eps_1.data(), fwd.eps_2.data(), fwd.target.data()};
+  REQUIRE(evaluate_chunked(t, fv, [&](const PointTable& part, Eigen::Index first, Eigen::Index count) {
+    if (part.M_e.size() != 0) extra = true;
+    chunked.eta.segment(first, count) = part.eta.head(count);
+  }, o, 512));
+  CHECK_FALSE(extra.load());
+  CHECK((chunked.eta == some.eta || (chunked.eta.isNaN() && some.eta.isNaN())).all());
+  // An unknown field or none at all is refused by name.
+  CHECK_THROWS_WITH(Columns::of({"eta", "effciency"}), Catch::Contains("effciency"));
+  o.columns = Columns::of(std::vector<std::string>{});
+  CHECK_THROWS_AS(evaluate(t, fwd, some, o), OptionError);
+}

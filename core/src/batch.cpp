@@ -54,9 +54,11 @@ HMT_INLINE void stream(double* p, const Lanes& v) {
 // Tables beyond this size are streamed [bytes].
 constexpr double kStreamBytes = 8e6;
 
+// (A column left empty is one the caller did not ask for: BatchOptions::columns.)
 template <bool Stream> inline void store_lanes(PointTable& out, const OperatingPoint<Lanes>& op, Index i, Index m) {
   for_each_field(
       [&](const char*, Eigen::ArrayXd& col, const Lanes& v) {
+        if (col.size() == 0) return;
         if (m == kLanes) {
           if constexpr (Stream) stream(col.data() + i, v);
           else v.store(col.data() + i);
@@ -68,12 +70,7 @@ template <bool Stream> inline void store_lanes(PointTable& out, const OperatingP
 }
 
 // Bytes of a table of n points.
-double table_bytes(Index n) {
-  int fields = 0;
-  OperatingPoint<double> op;
-  for_each_field([&](const char*, const double&) { ++fields; }, op);
-  return double(n) * fields * sizeof(double);
-}
+double table_bytes(Index n, const Columns& columns) { return double(n) * columns.count() * sizeof(double); }
 
 inline void store_scalar(PointTable& out, const OperatingPoint<double>& op, Index i) {
   for_each_field([&](const char*, Eigen::ArrayXd& col, const double& v) { col[i] = v; }, out, op);
@@ -235,9 +232,9 @@ bool run_batch(const Transmission<double>& t, const View& in, PointTable& out, c
   o.validate();
   check(in);
   const Index n = in.n;
-  resize(out, n);
+  resize(out, n, o.columns);
   const int threads = batch_threads(n, o);
-  const bool streamed = table_bytes(n) > kStreamBytes;
+  const bool streamed = table_bytes(n, o.columns) > kStreamBytes;
   return with_kernel(t, o.solver, [&](const auto& k) {
     return parallel_for(
         std::size_t(n), threads, std::size_t(kLanes) * 64,
@@ -271,7 +268,11 @@ bool run_chunked(const Transmission<double>& t, const View& in, const ChunkSink&
           // The thread's chunk table, reused from chunk to chunk and from call to call: it
           // stays in cache, and the rows are written there instead of streamed to memory.
           thread_local PointTable part;
-          if (part.eta.size() < chunk) resize(part, chunk);
+          thread_local Columns part_columns;
+          if (part.eta.size() < chunk || !(part_columns == o.columns)) {
+            resize(part, chunk, o.columns);
+            part_columns = o.columns;
+          }
           const Index m = Index(e - b);
           solve_range(k, rows_of(in, Index(b), m), part, 0, m, false);
           sink(part, Index(b), m);
@@ -325,7 +326,7 @@ bool evaluate_designs(const Transmission<double>& base, const DesignBatch& desig
   require_length(designs.k_hm, n, "k_hm");
   require_length(designs.D_1, n, "D_1");
   require_length(designs.D_2, n, "D_2");
-  resize(out, n);
+  resize(out, n, o.columns);
   const int threads = batch_threads(n, o);
   return parallel_for(
       std::size_t(n), threads, std::size_t(kLanes) * 64,
@@ -342,8 +343,35 @@ bool evaluate_designs(const Transmission<double>& base, const DesignBatch& desig
       o.cancel);
 }
 
-void resize(PointTable& table, Eigen::Index n) {
-  for_each_field([&](const char*, Eigen::ArrayXd& col) { col.resize(n); }, table);
+void resize(PointTable& table, Eigen::Index n, const Columns& columns) {
+  int f = 0;
+  for_each_field([&](const char*, Eigen::ArrayXd& col) { col.resize(columns.has(f++) ? n : 0); }, table);
+}
+
+int Columns::count() const {
+  int c = 0, f = 0;
+  for_each_field([&](const char*, const double&) { c += has(f++) ? 1 : 0; }, OperatingPoint<double>{});
+  return c;
+}
+
+Columns Columns::of(const std::vector<std::string>& names) {
+  Columns c;
+  c.bits_ = 0;
+  for (const std::string& name : names) {
+    int f = 0, found = -1;
+    for_each_field([&](const char* field, const double&) {
+      if (name == field) found = f;
+      ++f;
+    }, OperatingPoint<double>{});
+    if (found < 0) throw OptionError("BatchOptions.columns: unknown field \"" + name + "\" (the fields of OperatingPoint, as \"eta\")");
+    c.bits_ |= std::uint64_t(1) << found;
+  }
+  return c;
+}
+Columns Columns::of(std::initializer_list<std::string_view> names) {
+  std::vector<std::string> v;
+  for (std::string_view n : names) v.emplace_back(n);
+  return of(v);
 }
 
 OperatingPoint<double> row(const PointTable& table, Eigen::Index i) {
@@ -381,6 +409,7 @@ bool evaluate_chunked(const Transmission<double>& t, const InverseView& in, cons
 void BatchOptions::validate() const {
   require_option(threads >= 0 && threads <= kMaxThreads, "BatchOptions.threads", threads, "must be 0 (all cores) to 1024");
   require_option(min_per_thread >= 1, "BatchOptions.min_per_thread", double(min_per_thread), "must be at least 1");
+  require_option(columns.count() >= 1, "BatchOptions.columns", double(columns.count()), "must name at least one field");
   solver.validate();
 }
 void evaluate_scalar(const Transmission<double>& t, const ForwardBatch& in, PointTable& out, const SolverOptions& o) {

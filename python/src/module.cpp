@@ -50,9 +50,13 @@ py::array take(Eigen::ArrayXd&& col) {
 
 // The table as a dict of arrays named as the JSON fields (status and regime as numbers:
 // hmtkit.status_text() and the REGIMES list name them).
-py::dict table_dict(PointTable&& t) {
+// The table's columns as arrays, without a copy; `all` false: only those written (the
+// columns asked for), the others left out.
+py::dict table_dict(PointTable&& t, bool all = true) {
   py::dict d;
-  for_each_field([&](const char* name, Eigen::ArrayXd& col) { d[name] = take(std::move(col)); }, t);
+  for_each_field([&](const char* name, Eigen::ArrayXd& col) {
+    if (all || col.size() > 0) d[name] = take(std::move(col));
+  }, t);
   return d;
 }
 
@@ -96,14 +100,17 @@ struct Columns {
   }
 };
 
-BatchOptions batch_options(int threads) {
+// columns: None for every field, else the names of those wanted.
+BatchOptions batch_options(int threads, const std::optional<std::vector<std::string>>& columns) {
   BatchOptions o;
   o.threads = threads;
+  if (columns) o.columns = hmt::Columns::of(*columns);
   return o;
 }
 
 py::dict steady_forward(const Transmission<double>& t, const py::object& omega_e, const py::object& eps_1,
-                        const py::object& eps_2, const std::string& load, const py::object& values, int threads) {
+                        const py::object& eps_2, const std::string& load, const py::object& values, int threads,
+                        const std::optional<std::vector<std::string>>& columns) {
   Columns c;
   c.add(omega_e, "omega_e");
   c.add(eps_1, "eps_1");
@@ -111,28 +118,31 @@ py::dict steady_forward(const Transmission<double>& t, const py::object& omega_e
   c.add(values, "values");
   const std::vector<const double*> p = c.finish();
   const ForwardView in{load_of(load), c.n, p[0], p[1], p[2], p[3]};
+  const BatchOptions o = batch_options(threads, columns);
   PointTable out;
   {
     py::gil_scoped_release free_gil;
-    evaluate(t, in, out, batch_options(threads));
+    evaluate(t, in, out, o);
   }
-  return table_dict(std::move(out));
+  return table_dict(std::move(out), !columns);
 }
 
 py::dict steady_inverse(const Transmission<double>& t, const py::object& omega_e, const py::object& omega_o,
-                        const std::string& load, const py::object& values, int threads) {
+                        const std::string& load, const py::object& values, int threads,
+                        const std::optional<std::vector<std::string>>& columns) {
   Columns c;
   c.add(omega_e, "omega_e");
   c.add(omega_o, "omega_o");
   c.add(values, "values");
   const std::vector<const double*> p = c.finish();
   const InverseView in{load_of(load), c.n, p[0], p[1], p[2]};
+  const BatchOptions o = batch_options(threads, columns);
   PointTable out;
   {
     py::gil_scoped_release free_gil;
-    evaluate(t, in, out, batch_options(threads));
+    evaluate(t, in, out, o);
   }
-  return table_dict(std::move(out));
+  return table_dict(std::move(out), !columns);
 }
 
 // ---- transmissions ----
@@ -509,7 +519,7 @@ PYBIND11_MODULE(_hmtkit, m) {
         io::SteadyRun r;
         {
           py::gil_scoped_release free_gil;
-          r = io::run_steady(p, batch_options(threads));
+          r = io::run_steady(p, batch_options(threads, std::nullopt));
         }
         py::dict d = table_dict(std::move(r.points));
         d["v_kmh"] = take(std::move(r.v_kmh));
@@ -522,9 +532,9 @@ PYBIND11_MODULE(_hmtkit, m) {
   m.def("load_steady_problem", &io::load_steady_problem, py::arg("path"));
   m.def("parse_steady_problem", &io::parse_steady_problem, py::arg("text"), py::arg("path") = "<string>");
   m.def("steady_forward", &steady_forward, py::arg("transmission"), py::arg("omega_e"), py::arg("eps_1"), py::arg("eps_2"),
-        py::arg("load"), py::arg("values"), py::arg("threads") = 1);
+        py::arg("load"), py::arg("values"), py::arg("threads") = 1, py::arg("columns") = py::none());
   m.def("steady_inverse", &steady_inverse, py::arg("transmission"), py::arg("omega_e"), py::arg("omega_o"), py::arg("load"),
-        py::arg("values"), py::arg("threads") = 1);
+        py::arg("values"), py::arg("threads") = 1, py::arg("columns") = py::none());
   m.def("status_text", [](int code) { return status_text(code); }, py::arg("code"));
   m.def("regime_name", [](int r) { return std::string(regime_name(r)); }, py::arg("regime"));
 

@@ -154,3 +154,15 @@ def test_the_kernel_is_named_and_forcing_another_gives_the_same_numbers(problems
     bad = subprocess.run([sys.executable, "-c", "import hmtkit"], env=dict(os.environ, HMT_ISA="avx9"),
                          capture_output=True, text=True)
     assert bad.returncode != 0 and "avx9" in bad.stderr
+
+
+def test_columns_asked_for_alone_with_the_numbers_of_the_whole_table(problems):
+    p, whole = sweep(problems / "output_coupled_speed_sweep.toml")
+    w = np.full(400, 2000 * hmtkit.RPM)
+    e1 = np.linspace(-1.0, 1.0, 400)
+    some = hmtkit.steady_forward(p.transmission, w, e1, 1.0, "output_torque", 800.0, columns=["eta", "P_loss"])
+    assert sorted(some) == ["P_loss", "eta"]
+    np.testing.assert_array_equal(some["eta"], whole["eta"])
+    np.testing.assert_array_equal(some["P_loss"], whole["P_loss"])
+    with pytest.raises(ValueError, match="effciency"):
+        hmtkit.steady_forward(p.transmission, w, e1, 1.0, "output_torque", 800.0, columns=["effciency"])

@@ -8,7 +8,12 @@
 // per point, and in contiguous blocks over `threads` threads. The result does
 // not depend on the thread count. Concurrent calls with distinct outputs are safe.
 #include <atomic>
+#include <cstdint>
 #include <functional>
+#include <initializer_list>
+#include <string>
+#include <string_view>
+#include <vector>
 
 #include <Eigen/Core>
 
@@ -18,6 +23,25 @@ namespace hmt {
 
 using PointTable = OperatingPoint<Eigen::ArrayXd>;
 
+// The columns a batch writes: every field (the default), or those named as for_each_field
+// names them ("eta", "P_loss", "status"…); the others are left empty (size 0). A point is
+// solved whole either way; fewer columns are less memory traffic (38 doubles a point when
+// all are written): at 10⁶ points a whole table of four columns keeps most of the rate a
+// chunked evaluation has (benchmarks/steady_state).
+class Columns {
+ public:
+  Columns() = default;  // all
+  // Throws OptionError naming an unknown field.
+  static Columns of(std::initializer_list<std::string_view> names);
+  static Columns of(const std::vector<std::string>& names);
+  bool has(int field) const { return (bits_ >> field & 1u) != 0; }
+  int count() const;
+  bool operator==(const Columns&) const = default;
+
+ private:
+  std::uint64_t bits_ = ~std::uint64_t(0);
+};
+
 struct BatchOptions {
   int threads = 1;                    // 0: all hardware threads; at most kMaxThreads
   std::size_t min_per_thread = 4096;  // smaller batches stay on fewer threads; ≥ 1
@@ -25,6 +49,7 @@ struct BatchOptions {
   // Set (by another thread or a signal handler) to stop a long evaluation early: the
   // evaluators then return false and the table is only partly filled.
   const std::atomic<bool>* cancel = nullptr;
+  Columns columns{};  // the fields written (evaluate, evaluate_chunked, evaluate_designs)
   static constexpr int kMaxThreads = 1024;
   void validate() const;  // throws OptionError (options.hpp)
 };
@@ -91,8 +116,8 @@ struct DesignBatch {
 bool evaluate_designs(const Transmission<double>& base, const DesignBatch& designs, const ForwardBatch& points,
                       PointTable& out, const BatchOptions& o = {});
 
-// Resizes every column of a table to n rows.
-void resize(PointTable& table, Eigen::Index n);
+// Resizes every column of a table to n rows (those not in `columns` to none).
+void resize(PointTable& table, Eigen::Index n, const Columns& columns = {});
 
 // Row i of a table as a scalar operating point.
 OperatingPoint<double> row(const PointTable& table, Eigen::Index i);
