@@ -416,6 +416,30 @@ TEST_CASE("A batch writes only the columns asked for and their numbers are those
   }, o, 512));
   CHECK_FALSE(extra.load());
   CHECK((chunked.eta == some.eta || (chunked.eta.isNaN() && some.eta.isNaN())).all());
+  // The inverse near lockup too, in cache and beyond it (streamed), where the slow lanes are
+  // queued, resumed and written again.
+  const double lock = lockup_ratio(std::get<OutputCoupled<double>>(t.circuit));
+  for (const Eigen::Index m : {Eigen::Index(3001), Eigen::Index(40003)}) {
+    InverseBatch inv = inverse_batch(m);
+    for (Eigen::Index i = 0; i < m; ++i) {
+      inv.omega_e[i] = r.uniform(1400, 2200) * units::rpm;
+      inv.omega_o[i] = r.uniform(0.95, 1.05) * lock * inv.omega_e[i];
+      inv.target[i] = r.uniform(100, 900);
+    }
+    PointTable all_i, some_i;
+    evaluate(t, inv, all_i);
+    evaluate(t, inv, some_i, o);
+    CHECK(some_i.s.size() == 0);
+    double worst = 0;
+    Eigen::Index mismatched = 0;
+    for (Eigen::Index i = 0; i < m; ++i) {
+      if (std::isnan(all_i.eta[i]) || std::isnan(some_i.eta[i])) mismatched += std::isnan(all_i.eta[i]) != std::isnan(some_i.eta[i]);
+      else worst = std::max(worst, std::abs(all_i.eta[i] - some_i.eta[i]));
+      mismatched += all_i.status[i] != some_i.status[i];
+    }
+    CHECK(mismatched == 0);
+    CHECK(worst == 0.0);
+  }
   // An unknown field or none at all is refused by name.
   CHECK_THROWS_WITH(Columns::of({"eta", "effciency"}), Catch::Contains("effciency"));
   o.columns = Columns::of(std::vector<std::string>{});

@@ -160,7 +160,9 @@ template <class K> void solve_range(const K& k, const InverseView& in, PointTabl
       if (streamed)
         for_each_field([&](const char*, Lanes& to, const Lanes& v) { to.set(x.l, v[l]); }, stage[std::size_t(x.slot)], op);
       else
-        for_each_field([&](const char*, Eigen::ArrayXd& col, const Lanes& v) { col[x.i] = v[l]; }, out, op);
+        for_each_field([&](const char*, Eigen::ArrayXd& col, const Lanes& v) {
+          if (col.size() != 0) col[x.i] = v[l];  // (a column not asked for is empty)
+        }, out, op);
     }
   };
   // The queued lanes as a packet (a short queue repeats its last lane), resumed and written.
