@@ -38,6 +38,17 @@ InverseBatch inverse_batch(Eigen::Index n) {
   return b;
 }
 
+// n output-torque inverse points within ±5 % of lockup ratio `lock` (half of them past it).
+InverseBatch near_lockup(Rng& r, Eigen::Index n, double lock) {
+  InverseBatch b = inverse_batch(n);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    b.omega_e[i] = r.uniform(1400, 2200) * units::rpm;
+    b.omega_o[i] = r.uniform(0.95, 1.05) * lock * b.omega_e[i];
+    b.target[i] = r.uniform(100, 900);
+  }
+  return b;
+}
+
 void require_same(const PointTable& a, const PointTable& b, double tol) {
   for_each_field(
       [&](const char* name, const Eigen::ArrayXd& x, const Eigen::ArrayXd& y) {
@@ -231,12 +242,7 @@ TEST_CASE("The inverse batch near lockup, its slow lanes resumed together, equal
   REQUIRE(lock > 0);
   // 1001 points (a tail packet), and 32 003 (streamed: packets with queued lanes staged until those are done).
   for (const Eigen::Index n : {Eigen::Index(1001), Eigen::Index(32003)}) {
-    InverseBatch in = inverse_batch(n);
-    for (Eigen::Index i = 0; i < n; ++i) {
-      in.omega_e[i] = r.uniform(1400, 2200) * units::rpm;
-      in.omega_o[i] = r.uniform(0.95, 1.05) * lock * in.omega_e[i];
-      in.target[i] = r.uniform(100, 900);
-    }
+    const InverseBatch in = near_lockup(r, n, lock);
     // A solve stopped after 3 iterations and resumed from the 4th ends bit for bit where the
     // whole one does (the batch resumes its slow lanes so), with many points resumed. Just
     // past lockup Newton from the lossless guess leaves the schedule (ε_2 < 0) and is
@@ -420,12 +426,7 @@ TEST_CASE("A batch writes only the columns asked for and their numbers are those
   // queued, resumed and written again.
   const double lock = lockup_ratio(std::get<OutputCoupled<double>>(t.circuit));
   for (const Eigen::Index m : {Eigen::Index(3001), Eigen::Index(40003)}) {
-    InverseBatch inv = inverse_batch(m);
-    for (Eigen::Index i = 0; i < m; ++i) {
-      inv.omega_e[i] = r.uniform(1400, 2200) * units::rpm;
-      inv.omega_o[i] = r.uniform(0.95, 1.05) * lock * inv.omega_e[i];
-      inv.target[i] = r.uniform(100, 900);
-    }
+    const InverseBatch inv = near_lockup(r, m, lock);
     PointTable all_i, some_i;
     evaluate(t, inv, all_i);
     evaluate(t, inv, some_i, o);
