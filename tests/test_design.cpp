@@ -147,15 +147,16 @@ TEST_CASE("Each solver's optimum matches a brute-force grid of a two-variable pr
     const bool global_budget = std::string(solver) == "nlopt:GN_ISRES";
     // MMA can stop on FTOL_REACHED or XTOL_REACHED short of the optimum (its conservative
     // approximations stall there: perturbing the gradients by 1e-14 moved its end from within
-    // one grid resolution to 0.5 % above the grid optimum, the AVX-512 kernel's contracted
-    // multiply-adds to 1.6 %): it is held to 2 % of the optimum, the others to the grid.
+    // one grid resolution to 0.5 % above the grid optimum, contracted multiply-adds in a kernel
+    // to 1.6 %; the kernels now give the same bits): it is held to 1 % of the optimum, the
+    // others to the grid.
     const bool stalls = std::string(solver) == "nlopt:LD_MMA";
     CHECK((r.status == RunStatus::success || (global_budget && r.status == RunStatus::max_evaluations)));
     REQUIRE(r.eval.solved);
     for (const auto& c : r.constraints) CHECK(c.g <= kFeasibilityTolerance);
     // Never worse than the grid by more than its resolution, and not better than the grid
     // by more than it either (the grid point next to the optimum is within one resolution).
-    CHECK(r.eval.objective <= (stalls ? 1.02 * best : best + (global_budget ? 2.0 : 1.0) * resolution + 1e-9));
+    CHECK(r.eval.objective <= (stalls ? 1.01 * best : best + (global_budget ? 2.0 : 1.0) * resolution + 1e-9));
     CHECK(r.eval.objective >= best - resolution - 1e-9);
   }
 }
