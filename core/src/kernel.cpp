@@ -28,10 +28,11 @@ constexpr const char* kIsas[] = {kBuiltIn, "avx2", "avx512"};
 
 int lanes_of(std::string_view isa) { return isa == "avx512" ? 8 : isa == "avx2" ? 4 : isa == kBuiltIn ? kLanes : 2; }
 
-bool known(std::string_view isa) {
+// The static name of a known kernel; nullptr for an unknown one.
+const char* known(std::string_view isa) {
   for (const char* k : kIsas)
-    if (isa == k) return true;
-  return false;
+    if (isa == k) return k;
+  return nullptr;
 }
 
 // What the module of each ISA is compiled for (-march=x86-64-v3 and -v4).
@@ -85,8 +86,8 @@ std::string module_path(std::string_view isa) {
 }
 
 struct Choice {
-  const Table* table = nullptr;
-  std::string isa = kBuiltIn;
+  const Table* table = nullptr;  // nullptr: the built-in kernel
+  const char* isa = kBuiltIn;
   std::string how;  // how it was chosen, and what could not be used
 };
 
@@ -109,36 +110,38 @@ const Table* load(std::string_view isa, std::string& error) {
   return t;
 }
 
-Choice choose(std::string_view isa, bool forced) {
-  Choice c;
-  if (!known(isa)) throw std::runtime_error("HMT_ISA = \"" + std::string(isa) + "\": must be " + std::string(kBuiltIn) + ", avx2 or avx512");
-  if (!cpu_runs(isa)) throw std::runtime_error("kernel " + std::string(isa) + ": this CPU cannot run it");
-  if (!built_with(isa)) throw std::runtime_error("kernel " + std::string(isa) + ": this build has no module for it");
-  c.isa = std::string(isa);
-  if (isa != kBuiltIn) {
+// The module of a kernel this CPU runs and this build has, or nullptr (and why in `error`
+// when its module would not load).
+const Table* usable(const char* isa, std::string& error) {
+  return cpu_runs(isa) && built_with(isa) ? load(isa, error) : nullptr;
+}
+
+// `isa` as asked for, or an exception that says why it cannot run.
+Choice choose(std::string_view isa, std::string how) {
+  const char* k = known(isa);
+  if (!k) throw std::runtime_error("HMT_ISA = \"" + std::string(isa) + "\": must be " + std::string(kBuiltIn) + ", avx2 or avx512");
+  if (!cpu_runs(k)) throw std::runtime_error("kernel " + std::string(k) + ": this CPU cannot run it");
+  if (!built_with(k)) throw std::runtime_error("kernel " + std::string(k) + ": this build has no module for it");
+  Choice c{nullptr, k, std::move(how)};
+  if (k != kBuiltIn) {
     std::string error;
-    c.table = load(isa, error);
+    c.table = load(k, error);
     if (!c.table) throw std::runtime_error(error);
   }
-  c.how = forced ? "forced" : "selected";
   return c;
 }
 
 // The widest kernel this CPU runs and this installation has; why wider ones were passed over.
 Choice choose_default() {
-  Choice best;
-  best.how = "built in";
+  Choice best{nullptr, kBuiltIn, "built in"};
   std::string passed;
   for (const char* isa : {"avx512", "avx2"}) {
-    if (!cpu_runs(isa) || !built_with(isa)) continue;
     std::string error;
-    if (const Table* t = load(isa, error)) {
-      best.table = t;
-      best.isa = isa;
-      best.how = "the widest this CPU runs";
+    if (const Table* t = usable(isa, error)) {
+      best = {t, isa, "the widest this CPU runs"};
       break;
     }
-    passed += (passed.empty() ? "" : "; ") + error;
+    if (!error.empty()) passed += (passed.empty() ? "" : "; ") + error;
   }
   if (!passed.empty()) best.how += " (" + passed + ")";
   return best;
@@ -149,19 +152,17 @@ std::mutex g_mutex;
 Choice g_choice;                          // under g_mutex
 std::atomic<const Table*> g_table{nullptr};
 
+void install(Choice c) {
+  std::lock_guard lock(g_mutex);
+  g_table.store(c.table, std::memory_order_release);
+  g_choice = std::move(c);
+}
+
 void init() {
   std::call_once(g_once, [] {
-    Choice c;
     const char* forced = std::getenv("HMT_ISA");
-    if (forced && *forced) {
-      c = choose(forced, true);  // throws: the next call tries again and throws again
-      c.how = "forced by HMT_ISA";
-    } else {
-      c = choose_default();
-    }
-    std::lock_guard lock(g_mutex);
-    g_choice = c;
-    g_table.store(c.table, std::memory_order_release);
+    // A bad HMT_ISA throws: the next call tries again and throws again.
+    install(forced && *forced ? choose(forced, "forced by HMT_ISA") : choose_default());
   });
 }
 
@@ -177,9 +178,7 @@ const Table* active() {
 std::string_view name() {
   init();
   std::lock_guard lock(g_mutex);
-  for (const char* k : kIsas)
-    if (g_choice.isa == k) return k;
-  return kBuiltIn;
+  return g_choice.isa;
 }
 
 int lanes() {
@@ -189,27 +188,22 @@ int lanes() {
 std::string describe() {
   init();
   std::lock_guard lock(g_mutex);
-  return g_choice.isa + " (" + std::to_string(lanes_of(g_choice.isa)) +
-         " lanes; " + g_choice.how + ")";
+  return std::string(g_choice.isa) + " (" + std::to_string(lanes_of(g_choice.isa)) + " lanes; " + g_choice.how + ")";
 }
 
 std::vector<std::string> available() {
   std::vector<std::string> r{kBuiltIn};
   for (const char* isa : {"avx2", "avx512"}) {
-    if (!cpu_runs(isa) || !built_with(isa)) continue;
     std::string error;
-    if (load(isa, error)) r.emplace_back(isa);
+    if (usable(isa, error)) r.emplace_back(isa);
   }
   return r;
 }
 
 void select(std::string_view isa) {
-  Choice c = choose(isa, true);
-  c.how = "selected";
+  Choice c = choose(isa, "selected");
   std::call_once(g_once, [] {});  // a selection before the first call stands for it
-  std::lock_guard lock(g_mutex);
-  g_choice = c;
-  g_table.store(c.table, std::memory_order_release);
+  install(std::move(c));
 }
 
 }  // namespace hmt::kernel

@@ -13,28 +13,19 @@ namespace hmt::design {
 namespace {
 
 // Frames: a type byte ('D' data, 'E' a worker's error), a 64-bit length, the bytes.
-bool write_all(int fd, const void* p, std::size_t n) {
-  const char* c = static_cast<const char*>(p);
+// io: ::read or ::write, repeated until all n bytes have gone (false at an end or error).
+template <class Io, class Ptr> bool all_of_it(Io io, int fd, Ptr p, std::size_t n) {
   while (n > 0) {
-    const ssize_t w = ::write(fd, c, n);
-    if (w < 0 && errno == EINTR) continue;
-    if (w <= 0) return false;
-    c += w;
-    n -= std::size_t(w);
+    const ssize_t k = io(fd, p, n);
+    if (k < 0 && errno == EINTR) continue;
+    if (k <= 0) return false;
+    p += k;
+    n -= std::size_t(k);
   }
   return true;
 }
-bool read_all(int fd, void* p, std::size_t n) {
-  char* c = static_cast<char*>(p);
-  while (n > 0) {
-    const ssize_t r = ::read(fd, c, n);
-    if (r < 0 && errno == EINTR) continue;
-    if (r <= 0) return false;
-    c += r;
-    n -= std::size_t(r);
-  }
-  return true;
-}
+bool write_all(int fd, const void* p, std::size_t n) { return all_of_it(::write, fd, static_cast<const char*>(p), n); }
+bool read_all(int fd, void* p, std::size_t n) { return all_of_it(::read, fd, static_cast<char*>(p), n); }
 bool send(int fd, char type, const std::string& s) {
   const std::uint64_t n = s.size();
   return write_all(fd, &type, 1) && write_all(fd, &n, sizeof n) && write_all(fd, s.data(), s.size());
